@@ -18,7 +18,8 @@ HALF_PI = math.pi / 2.0
 MAX_RATE = 200.0  # rad/s: body rates beyond this mean the integration has diverged
 
 
-@njit(cache=True)
+# Not cached: numba cannot pickle the dispatcher-typed arguments (rhs, step) into its cache index.
+@njit
 def closed_loop(rhs_into, step, x, kp, cp, cs, R, noise, ts, n_sub, res, X, Y, U, D, TQ, STOP):
     """Run len(R) control periods from state ``x`` (modified in place).
 

@@ -9,7 +9,7 @@ __all__ = ["ORDER", "rk4_step"]
 ORDER = 4  # declared convergence order; verified by tests/test_integrator.py
 
 
-@njit(cache=True)
+@njit
 def rk4_step(rhs_into, t, x, u, p, h, k1, k2, k3, k4, xt, work):
     """Advance ``x`` in place by one RK4 step of size ``h`` with input ``u`` held constant (ZOH).
 

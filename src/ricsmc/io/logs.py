@@ -1,0 +1,150 @@
+"""Run logs: the columns of a :class:`~ricsmc.sim.result.SimResult` plus the configuration they came from.
+
+Formats
+-------
+parquet
+    One column per signal (``SimResult.columns()`` order). The file's key-value metadata holds JSON strings
+    under the keys ``ricsmc.scenario`` (resolved scenario dict), ``ricsmc.seed``, ``ricsmc.version``,
+    ``ricsmc.controller``, ``ricsmc.status``, ``ricsmc.message``, ``ricsmc.true_plant`` (perturbed plant
+    parameters), ``ricsmc.delta`` (relative deviations), ``ricsmc.events``, ``ricsmc.every`` (decimation)
+    and ``ricsmc.dtypes``.
+csv
+    The same metadata as ``# key: json`` comment lines, then a header line and the rows (17 significant
+    digits, so floats round-trip exactly).
+mat
+    MATLAB file (scipy.io.savemat): one column vector per signal and a ``meta`` struct of JSON strings
+    (keys without the ``ricsmc.`` prefix).
+
+:func:`read_log` returns ``(columns, metadata)`` with the metadata keys stripped of ``ricsmc.`` and the
+JSON parsed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["write_log", "read_log", "log_metadata", "FORMATS"]
+
+FORMATS = ("parquet", "csv", "mat")
+PREFIX = "ricsmc."
+
+
+def log_metadata(result: Any, every: int = 1) -> dict[str, Any]:
+    """Metadata of a result (plain JSON-serialisable values, keys without prefix)."""
+    from .. import __version__
+
+    return {
+        "scenario": result.scenario.to_dict(),
+        "seed": int(result.seed),
+        "version": __version__,
+        "controller": result.controller,
+        "status": result.status,
+        "message": result.message,
+        "true_plant": dataclasses.asdict(result.true_plant),
+        "delta": {k: float(v) for k, v in result.delta.items()},
+        "events": [[float(t), str(m)] for t, m in result.events],
+        "every": int(every),
+    }
+
+
+def _columns(result: Any, every: int) -> dict[str, np.ndarray]:
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    return {k: np.ascontiguousarray(v[::every]) for k, v in result.columns().items()}
+
+
+def write_log(result: Any, path: str | Path, fmt: str = "parquet", every: int = 1) -> Path:
+    """Write ``result`` (every ``every``-th sample) to ``path`` in format ``fmt``; returns the path.
+
+    Parent folders are created. A path without a suffix gets ``.{fmt}``.
+    """
+    if fmt not in FORMATS:
+        raise ValueError(f"log format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    path = Path(path)
+    if not path.suffix:
+        path = path.with_suffix(f".{fmt}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cols = _columns(result, int(every))
+    meta = log_metadata(result, int(every))
+    meta["dtypes"] = {k: str(v.dtype) for k, v in cols.items()}
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table(cols)
+        kv = {f"{PREFIX}{k}".encode(): json.dumps(v).encode() for k, v in meta.items()}
+        pq.write_table(table.replace_schema_metadata(kv), path)
+    elif fmt == "csv":
+        names = list(cols)
+        with path.open("w", newline="") as fh:
+            for k, v in meta.items():
+                fh.write(f"# {PREFIX}{k}: {json.dumps(v)}\n")
+            fh.write(",".join(names) + "\n")
+            data = np.column_stack([cols[k].astype(np.float64) for k in names]) if names else np.zeros((0, 0))
+            np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+    else:
+        import scipy.io
+
+        mdict: dict[str, Any] = {k: v.reshape(-1, 1) for k, v in cols.items()}
+        mdict["meta"] = {k: json.dumps(v) for k, v in meta.items()}
+        scipy.io.savemat(path, mdict, do_compression=True)
+    return path
+
+
+def _parse_meta(raw: dict[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in raw.items():
+        key = k[len(PREFIX) :] if k.startswith(PREFIX) else k
+        try:
+            out[key] = json.loads(v)
+        except json.JSONDecodeError:
+            out[key] = v
+    return out
+
+
+def _restore_dtypes(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[str, np.ndarray]:
+    dtypes = meta.get("dtypes") or {}
+    return {k: v.astype(dtypes[k]) if k in dtypes else v for k, v in cols.items()}
+
+
+def read_log(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a log written by :func:`write_log`: ``(columns, metadata)``, format from the file suffix."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        raw = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+        cols = {name: table.column(name).to_numpy() for name in table.column_names}
+        return cols, _parse_meta(raw)
+    if suffix == ".csv":
+        raw = {}
+        with path.open() as fh:
+            line = fh.readline()
+            while line.startswith("#"):
+                key, _, value = line[1:].strip().partition(": ")
+                raw[key] = value
+                line = fh.readline()
+            names = line.strip().split(",")
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+        meta = _parse_meta(raw)
+        if data.size == 0:
+            data = np.zeros((0, len(names)))
+        cols = {n: data[:, i] for i, n in enumerate(names)}
+        return _restore_dtypes(cols, meta), meta
+    if suffix == ".mat":
+        import scipy.io
+
+        m = scipy.io.loadmat(path, squeeze_me=True, chars_as_strings=True)
+        meta_raw = m.pop("meta")
+        raw = {name: str(meta_raw[name].item()) for name in meta_raw.dtype.names}
+        meta = _parse_meta(raw)
+        cols = {k: np.atleast_1d(np.asarray(v)) for k, v in m.items() if not k.startswith("__")}
+        return _restore_dtypes(cols, meta), meta
+    raise ValueError(f"cannot read log {str(path)!r}: unknown suffix {suffix!r} (expected .parquet, .csv, .mat)")

@@ -1,0 +1,76 @@
+"""Shared helpers for the plant, integrator, controller and simulator tests.
+
+Helpers are exposed as fixtures (not imported from this module) so that each test states what it uses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+from numba import njit
+
+from ricsmc.plant.ce150 import NX, rhs_into
+from ricsmc.plant.params import CE150Params, KernelParams, kernel_params
+from ricsmc.scenario import Scenario, load_scenario
+from ricsmc.sim.rk4 import rk4_step
+
+
+@njit(cache=True)
+def _rk4_trajectory(rhs, x0, u, p, h, n):
+    """n RK4 steps of size h from x0 with u held, no stops; returns the (n + 1, NX) trajectory."""
+    x = x0.copy()
+    out = np.empty((n + 1, x.shape[0]))
+    out[0] = x
+    k1 = np.empty_like(x)
+    k2 = np.empty_like(x)
+    k3 = np.empty_like(x)
+    k4 = np.empty_like(x)
+    xt = np.empty_like(x)
+    work = np.empty(10)
+    for i in range(n):
+        rk4_step(rhs, i * h, x, u, p, h, k1, k2, k3, k4, xt, work)
+        out[i + 1] = x
+    return out
+
+
+def rk4_run(x0: np.ndarray, u: np.ndarray, p: KernelParams, h: float, n: int) -> np.ndarray:
+    """Trajectory of the CE 150 kernel under ``rk4_step`` (the integrator the simulator uses)."""
+    x0 = np.asarray(x0, dtype=np.float64)
+    assert x0.shape == (NX,)
+    return _rk4_trajectory(rhs_into, x0, np.asarray(u, dtype=np.float64), p, float(h), int(n))
+
+
+@pytest.fixture(scope="session")
+def rk4() -> Callable[[np.ndarray, np.ndarray, KernelParams, float, int], np.ndarray]:
+    """``rk4(x0, u, kp, h, n) -> (n + 1, NX)`` trajectory, stops not applied."""
+    return rk4_run
+
+
+def open_loop_scenario(u1: float, u2: float = 0.0, *, psi_deg: float = 0.0, duration: float = 10.0,
+                       plant: dict[str, Any] | None = None, **extra: Any) -> Scenario:  # fmt: skip
+    """The nominal scenario driven by constant open-loop inputs from rest (motors stopped)."""
+    over: dict[str, Any] = {
+        "controller": "open-loop",
+        "initial": {"trim": False, "psi_deg": psi_deg},
+        "openloop": {"times": [0.0], "u1": [u1], "u2": [u2], "u3": [0.0]},
+        "duration": duration,
+    }
+    if plant:
+        over["plant"] = plant
+    over.update(extra)
+    return load_scenario("nominal", over)
+
+
+@pytest.fixture(scope="session")
+def open_loop() -> Callable[..., Scenario]:
+    """``open_loop(u1, u2=0, *, psi_deg=0, duration=10, plant=None, **overrides) -> Scenario``."""
+    return open_loop_scenario
+
+
+@pytest.fixture(scope="session")
+def nominal_kp() -> KernelParams:
+    """Kernel parameters of the default (S1) plant."""
+    return kernel_params(CE150Params())
