@@ -124,7 +124,9 @@ def scipy_loop(sc: ricsmc.Scenario, seed: int | None = None) -> np.ndarray:
             y = np.floor(y / res + 0.5) * res
         u, cs = ctrl.step(cs, tk, y, R[k])
         X[k] = x
-        sol = solve_ivp(lambda tt, xx: ce150.rhs(tt, xx, u, kp), (tk, tk + Ts), x, method="RK45", rtol=1e-6, atol=1e-9)
+        sol = solve_ivp(
+            lambda tt, xx, u=u: ce150.rhs(tt, xx, u, kp), (tk, tk + Ts), x, method="RK45", rtol=1e-6, atol=1e-9
+        )
         x = np.ascontiguousarray(sol.y[:, -1])
         apply_stops(x, kp)
     return X
@@ -227,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     sweep = None
     if a.sweep:
         sweep = substep_sweep(name, min(a.duration, 20.0), a.repeats)
-        print("\nsubstep sweep (kernel, best of %d, %g s sim):" % (a.repeats, min(a.duration, 20.0)))
+        print(f"\nsubstep sweep (kernel, best of {a.repeats}, {min(a.duration, 20.0):g} s sim):")
         print(f"{'substeps':>8s} {'rtf':>10s} {'ns/step':>10s} {'ns/period':>10s}")
         for r in sweep:
             print(f"{r['substeps']:8d} {r['rtf_kernel']:10.0f} {r['ns_per_step_kernel']:10.0f} "

@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from numba import njit
 
-from ricsmc.plant.ce150 import NX, rhs_into
+from ricsmc.plant.ce150 import NX
 from ricsmc.plant.params import CE150Params, KernelParams, kernel_params
 from ricsmc.scenario import Scenario, load_scenario
 from ricsmc.sim.rk4 import rk4_step
 
 
-@njit(cache=True)
-def _rk4_trajectory(rhs, x0, u, p, h, n):
+@njit  # not cached: a function taking a dispatcher argument is recompiled per process anyway
+def _rk4_trajectory(x0, u, p, h, n):
     """n RK4 steps of size h from x0 with u held, no stops; returns the (n + 1, NX) trajectory."""
     x = x0.copy()
     out = np.empty((n + 1, x.shape[0]))
@@ -31,7 +31,7 @@ def _rk4_trajectory(rhs, x0, u, p, h, n):
     xt = np.empty_like(x)
     work = np.empty(10)
     for i in range(n):
-        rk4_step(rhs, i * h, x, u, p, h, k1, k2, k3, k4, xt, work)
+        rk4_step(i * h, x, u, p, h, k1, k2, k3, k4, xt, work)
         out[i + 1] = x
     return out
 
@@ -40,7 +40,7 @@ def rk4_run(x0: np.ndarray, u: np.ndarray, p: KernelParams, h: float, n: int) ->
     """Trajectory of the CE 150 kernel under ``rk4_step`` (the integrator the simulator uses)."""
     x0 = np.asarray(x0, dtype=np.float64)
     assert x0.shape == (NX,)
-    return _rk4_trajectory(rhs_into, x0, np.asarray(u, dtype=np.float64), p, float(h), int(n))
+    return _rk4_trajectory(x0, np.asarray(u, dtype=np.float64), p, float(h), int(n))
 
 
 @pytest.fixture(scope="session")

@@ -13,7 +13,12 @@ from ricsmc.control.controllers import ControllerConfig
 from ricsmc.control.reference import AxisReference
 from ricsmc.plant.params import CE150Params, WindParams
 from ricsmc.scenario import (
-    BallastConfig, InitialConfig, OpenLoopConfig, Scenario, SensorConfig, UncertaintyConfig,
+    BallastConfig,
+    InitialConfig,
+    OpenLoopConfig,
+    Scenario,
+    SensorConfig,
+    UncertaintyConfig,
 )  # fmt: skip
 
 TOP = ("name", "description", "duration", "Ts", "substeps", "seed", "controller")

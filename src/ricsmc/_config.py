@@ -68,9 +68,7 @@ def _check_number(path: str, value: Any, meta: Mapping[str, Any], want_int: bool
     if not math.isfinite(float(value)):
         raise ConfigError(f"{path} must be finite, got {value!r}")
     lo, hi = meta.get("lo"), meta.get("hi")
-    bad = (lo is not None and (value < lo or (meta.get("open_lo") and value == lo))) or (
-        hi is not None and value > hi
-    )
+    bad = (lo is not None and (value < lo or (meta.get("open_lo") and value == lo))) or (hi is not None and value > hi)
     if bad:
         raise ConfigError(f"{path} must be in {_range_text(meta)}, got {value!r}")
     return int(value) if want_int else float(value)
@@ -105,7 +103,7 @@ def _coerce(path: str, tp: Any, value: Any, meta: Mapping[str, Any]) -> Any:
             return tuple(_coerce(f"{path}[{i}]", args[0], v, meta) for i, v in enumerate(value))
         if len(args) != len(value):
             raise ConfigError(f"{path} must have {len(args)} elements, got {len(value)}")
-        return tuple(_coerce(f"{path}[{i}]", a, v, meta) for i, (a, v) in enumerate(zip(args, value)))
+        return tuple(_coerce(f"{path}[{i}]", a, v, meta) for i, (a, v) in enumerate(zip(args, value, strict=True)))
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
@@ -124,9 +122,7 @@ def build(cls: type, data: Mapping[str, Any], path: str = "") -> Any:
     unknown = sorted(set(data) - set(fields))
     if unknown:
         where = path or cls.__name__
-        raise ConfigError(
-            f"unknown key {unknown[0]!r} in {where}; allowed keys: {', '.join(sorted(fields))}"
-        )
+        raise ConfigError(f"unknown key {unknown[0]!r} in {where}; allowed keys: {', '.join(sorted(fields))}")
     kwargs = {}
     for name, value in data.items():
         sub = f"{path}.{name}" if path else name

@@ -9,10 +9,11 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -58,35 +59,52 @@ def parse_overrides(items: list[str] | None) -> dict[str, Any]:
 
 
 def _fail(msg: str) -> typer.Exit:
-    err_console.print(f"[bold red]error:[/bold red] [red]{msg}[/red]", highlight=False)
+    err_console.print(f"[bold red]error:[/bold red] [red]{escape(msg)}[/red]", highlight=False)
     return typer.Exit(code=2)
 
 
 def _num(v: Any) -> str:
     if isinstance(v, float):
-        return "–" if math.isnan(v) else ("∞" if math.isinf(v) else f"{v:.4g}")
+        return "–" if math.isnan(v) else ("∞" if math.isinf(v) else f"{v:.3g}")
     return str(v)
 
 
-def _metrics_table(rows: list[dict[str, Any]], title: str) -> Table:
-    cols = ("scenario", "controller", "axis", "max_abs_error", "rms_error", "iae", "overshoot", "ss_error",
-            "control_tv", "sat_fraction")  # fmt: skip
+_SHOW = (
+    ("max_abs_error", "max|e| [rad]"),
+    ("rms_error", "rms e [rad]"),
+    ("iae", "IAE [rad s]"),
+    ("overshoot", "OS [%]"),
+    ("ss_error", "ss [rad]"),
+    ("control_tv", "TV [MU/s]"),
+    ("sat_fraction", "sat"),
+)
+
+
+def _metrics_table(rows: list[dict[str, Any]], title: str, with_run: bool = False) -> Table:
     table = Table(title=title)
-    for c in cols:
-        table.add_column(c, justify="left" if c in ("scenario", "controller", "axis") else "right")
+    keys = (("scenario", "scenario"), ("controller", "controller")) if with_run else ()
+    for _, head in keys:
+        table.add_column(head, overflow="fold")
+    table.add_column("axis")
+    for _, head in _SHOW:
+        table.add_column(head, justify="right")
     for r in rows:
-        table.add_row(*(_num(r.get(c, "")) for c in cols))
+        table.add_row(*(str(r[k]) for k, _ in keys), str(r["axis"]), *(_num(r.get(k, "")) for k, _ in _SHOW))
     return table
 
 
 @app.command()
 def run(
-    scenario: str = typer.Argument(..., help="shipped scenario name or path of a TOML file"),
-    controller: str | None = typer.Option(None, "--controller", "-c", help="controller name (default: scenario's)"),
-    out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder of the log"),
-    fmt: str = typer.Option("parquet", "--format", "-f", help="log format: parquet | csv | mat"),
-    log_every: int = typer.Option(1, "--log-every", min=1, help="write every N-th sample"),
-    overrides: list[str] | None = typer.Option(None, "--set", help="override, e.g. --set plant.T1=0.25"),
+    scenario: Annotated[str, typer.Argument(help="shipped scenario name or path of a TOML file")],
+    controller: Annotated[
+        str | None, typer.Option("--controller", "-c", help="controller name (default: the scenario's)")
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="output folder of the log")] = Path("out"),
+    fmt: Annotated[str, typer.Option("--format", "-f", help="log format: parquet | csv | mat")] = "parquet",
+    log_every: Annotated[int, typer.Option("--log-every", min=1, help="write every N-th sample")] = 1,
+    overrides: Annotated[
+        list[str] | None, typer.Option("--set", help="override KEY=VALUE, e.g. --set plant.T1=0.25")
+    ] = None,
 ) -> None:
     """Simulate one scenario, write its log and print the metrics."""
     from .io.logs import FORMATS, write_log
@@ -109,9 +127,8 @@ def run(
     except ConfigError as exc:
         raise _fail(str(exc)) from None
     path = write_log(result, log_path, fmt, every=log_every)
-    console.print(_metrics_table(compute_metrics(result), f"{sc.name} / {result.controller} (SI units, rad)"))
-    console.print(f"status [green]{result.status}[/green], {result.t.size} samples, "
-                  f"wall time {result.wall_time:.2f} s")  # fmt: skip
+    console.print(_metrics_table(compute_metrics(result), f"{sc.name} / {result.controller}"))
+    console.print(f"status [green]{result.status}[/green], {result.t.size} samples, wall time {result.wall_time:.2f} s")
     console.print(f"log: {path}", highlight=False, soft_wrap=True)
 
 
@@ -129,15 +146,17 @@ def scenarios() -> None:
             sc = load_scenario(name)
             table.add_row(name, f"{sc.duration:g}", sc.description)
         except ConfigError as exc:
-            table.add_row(name, "", f"[red]invalid: {exc}[/red]")
+            table.add_row(name, "", f"[red]invalid: {escape(str(exc))}[/red]")
     console.print(table)
 
 
 @app.command()
 def paper(
-    out: Path = typer.Option(Path("paper-study"), "--out", "-o", help="output folder"),
-    log_every: int = typer.Option(10, "--log-every", min=1, help="decimation of the logs"),
-    duration_scale: float = typer.Option(1.0, "--duration-scale", min=1e-6, help="shorten every scenario"),
+    out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("paper-study"),
+    log_every: Annotated[int, typer.Option("--log-every", min=1, help="decimation of the logs")] = 10,
+    duration_scale: Annotated[
+        float, typer.Option("--duration-scale", min=1e-6, help="factor on every scenario's duration")
+    ] = 1.0,
 ) -> None:
     """Run the paper study (Figs. 8-12, metrics.csv, report.html)."""
     from .report.study import PAPER_CONFIGS, PAPER_SCENARIOS, plan_runs, run_paper_study
@@ -153,19 +172,19 @@ def paper(
                 if event in ("ok", "diverged", "figures", "report"):
                     bar.advance(task)
                 if event == "diverged":
-                    bar.console.print(f"[yellow]{msg}[/yellow]", highlight=False)
-                bar.update(task, description=msg[:60])
+                    bar.console.print(f"[yellow]{escape(msg)}[/yellow]", highlight=False)
+                bar.update(task, description=escape(msg[:60]))
 
             res = run_paper_study(out, progress=hook, log_every=log_every, duration_scale=duration_scale)
     except ConfigError as exc:
         raise _fail(f"{exc} (see {out / 'run.log'})") from None
-    console.print(_metrics_table(res.rows, "paper study metrics (SI units, rad)"))
+    console.print(_metrics_table(res.rows, "paper study metrics", with_run=True))
     claims = Table(title="claims")
     claims.add_column("claim")
     claims.add_column("reproduces")
     colour = {"yes": "green", "no": "red", "partly": "yellow"}
     for f in res.findings:
-        claims.add_row(f["claim"], f"[{colour.get(f['reproduces'], 'white')}]{f['reproduces']}[/]")
+        claims.add_row(escape(f["claim"]), f"[{colour.get(f['reproduces'], 'white')}]{f['reproduces']}[/]")
     console.print(claims)
     console.print(f"report: {res.report}\nmetrics: {res.metrics_csv}\nrun log: {res.run_log}", highlight=False)
 

@@ -60,7 +60,7 @@ def _finite_prefix(*arrays: np.ndarray) -> int:
 def _segments(t: np.ndarray, step_times: Sequence[float]) -> list[tuple[int, int]]:
     """Index ranges [a, b) between consecutive step times (and from t[0] to the first step)."""
     edges = sorted({int(np.searchsorted(t, s, side="left")) for s in step_times} | {0, t.size})
-    return [(a, b) for a, b in zip(edges, edges[1:]) if b > a]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
 def axis_metrics(
@@ -180,7 +180,11 @@ def compute_metrics(result: Any) -> list[dict[str, Any]]:
         m = axis_metrics(result.t, err[:, ie], result.u[:, iu], getattr(result.true_plant, lo),
                          getattr(result.true_plant, hi), ref=refs[axis], step_times=times,
                          step_levels=levels)  # fmt: skip
-        row: dict[str, Any] = {"scenario": result.scenario.name, "controller": result.controller, "axis": axis}
+        row: dict[str, Any] = {
+            "scenario": result.scenario.name,
+            "controller": result.controller,
+            "axis": axis,
+        }
         for k in METRIC_COLUMNS[3:]:
             row[k] = m[k]
         row["settling_time"] = m["settling_time"]

@@ -45,7 +45,7 @@ def _lead_stage(x, z, tm, tc, ts):
     return y, z
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def torque_to_voltage(tau, p, s):
     """Voltage command [MU] for torque ``tau`` on one axis; updates lead and saturation state in ``s``."""
     w = inverse_propeller(tau, p[PA], p[PB], p[SIGNED])

@@ -13,8 +13,33 @@ from .._config import ConfigError, param
 from ..plant.params import CE150Params
 from . import dob_smc, openloop, ric_ismc
 from ._layout import (
-    A_N, AW, ETA1, ETA2, IE, KK, LAM, LD1, LD2, N_LEAD, ND, NP, NS, PA, PB, PHI_BL, SIGNED, T_C, T_M,
-    TAU_APPLIED, TS, U_MAX, U_MIN, VF1, WF, WQ, ZF,
+    A_N,
+    AW,
+    ETA1,
+    ETA2,
+    IE,
+    KK,
+    LAM,
+    LD1,
+    LD2,
+    N_LEAD,
+    ND,
+    NP,
+    NS,
+    PA,
+    PB,
+    PHI_BL,
+    SIGNED,
+    T_C,
+    T_M,
+    TAU_APPLIED,
+    TS,
+    U_MAX,
+    U_MIN,
+    VF1,
+    WF,
+    WQ,
+    ZF,
 )  # fmt: skip
 from .actuator import inverse_propeller
 
@@ -94,6 +119,19 @@ def _axis_params(cfg: ControllerConfig, i: int, a_n: float, pa: float, pb: float
     return p
 
 
+def _preload_sigma(target: float, eta1: float, eta2: float, phi_bl: float) -> float:
+    """sigma solving g(sigma) = eta1 sigma + eta2 sw(sigma) = target; g is monotone.
+
+    With sgn (phi_bl = 0) and |target| <= eta2 no exact solution exists (the switching term's average
+    carries the torque); sigma = 0 is returned.
+    """
+    if phi_bl > 0.0 and abs(target) <= (eta1 + eta2 / phi_bl) * phi_bl:
+        return target / (eta1 + eta2 / phi_bl)  # inside the boundary layer: g linear
+    if abs(target) <= eta2:
+        return 0.0
+    return (target - math.copysign(eta2, target)) / eta1
+
+
 def _make_init(cfg: ControllerConfig) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
     def init(cp: np.ndarray, y0: np.ndarray, tau0: np.ndarray) -> np.ndarray:
         s = np.zeros((2, NS))
@@ -105,8 +143,8 @@ def _make_init(cfg: ControllerConfig) -> Callable[[np.ndarray, np.ndarray, np.nd
             s[i, TAU_APPLIED] = tau0[i]
             if cfg.preload_integrator:
                 if cfg.kind == "ric-ismc" and p[ETA1] > 0.0:
-                    # -eta1/(1-k) Lambda^2 int(e) = tau0 at e = de = 0
-                    s[i, IE] = -tau0[i] * (1.0 - p[KK]) / (p[ETA1] * p[LAM] ** 2)
+                    # at e = de = 0, sigma = Lambda^2 int(e) must solve eta1 sigma + eta2 sw(sigma) = -tau0 (1-k)
+                    s[i, IE] = _preload_sigma(-tau0[i] * (1.0 - p[KK]), p[ETA1], p[ETA2], p[PHI_BL]) / p[LAM] ** 2
                 else:  # DOB: start with d_hat = -tau0 (G tau = tau0, G q = q0)
                     s[i, 8] = tau0[i]  # G1
                     s[i, 6] = y0[i]  # F1

@@ -16,7 +16,24 @@ from __future__ import annotations
 from numba import njit
 
 from ._layout import (
-    A_N, D_DHAT, D_SIGMA, D_TAU, ETA2, F1, F2, G1, G2, LAM, PHI_BL, TAU_APPLIED, TS, VF1, VF2, WF, WQ, ZF,
+    A_N,
+    D_DHAT,
+    D_SIGMA,
+    D_TAU,
+    ETA2,
+    F1,
+    F2,
+    G1,
+    G2,
+    LAM,
+    PHI_BL,
+    TAU_APPLIED,
+    TS,
+    VF1,
+    VF2,
+    WF,
+    WQ,
+    ZF,
 )  # fmt: skip
 from .actuator import torque_to_voltage
 from .estimator import velocity_filter_update
@@ -25,7 +42,7 @@ from .surface import switching
 __all__ = ["step", "axis_torque"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def axis_torque(p, s, y, q_ref, dq_ref, ddq_ref, diag):
     """Torque of one axis [N*m]; updates the velocity filter and the DOB filters in ``s``."""
     ts = p[TS]  # s

@@ -64,7 +64,7 @@ def raw_signal(ref: AxisReference, t: np.ndarray, lo_deg: float, hi_deg: float, 
                 f"{path}.times and {path}.values_deg must have equal length, got {len(ref.times)} and "
                 f"{len(ref.values_deg)}"
             )
-        if any(b < a for a, b in zip(ref.times, ref.times[1:])):
+        if any(b < a for a, b in zip(ref.times, ref.times[1:], strict=False)):
             raise ConfigError(f"{path}.times must be non-decreasing")
         idx = np.searchsorted(np.asarray(ref.times), t, side="right") - 1
         v = np.where(idx >= 0, np.asarray(ref.values_deg)[np.clip(idx, 0, None)], ref.values_deg[0])
@@ -78,8 +78,7 @@ def raw_signal(ref: AxisReference, t: np.ndarray, lo_deg: float, hi_deg: float, 
         v = vc[idx]
     if v.size and (v.min() < lo_deg - 1e-9 or v.max() > hi_deg + 1e-9):
         raise ConfigError(
-            f"{path} must stay within the output range [{lo_deg:g}, {hi_deg:g}] deg, "
-            f"got [{v.min():g}, {v.max():g}] deg"
+            f"{path} must stay within the output range [{lo_deg:g}, {hi_deg:g}] deg, got [{v.min():g}, {v.max():g}] deg"
         )
     return np.radians(v)
 

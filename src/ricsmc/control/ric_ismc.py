@@ -17,7 +17,23 @@ from __future__ import annotations
 from numba import njit
 
 from ._layout import (
-    A_N, AW, D_DHAT, D_SIGMA, D_TAU, ETA1, ETA2, IE, KK, LAM, PHI_BL, SAT, TS, VF1, VF2, WF, ZF,
+    A_N,
+    AW,
+    D_DHAT,
+    D_SIGMA,
+    D_TAU,
+    ETA1,
+    ETA2,
+    IE,
+    KK,
+    LAM,
+    PHI_BL,
+    SAT,
+    TS,
+    VF1,
+    VF2,
+    WF,
+    ZF,
 )  # fmt: skip
 from .actuator import torque_to_voltage
 from .estimator import velocity_filter_update
@@ -26,7 +42,7 @@ from .surface import sliding_variable, switching
 __all__ = ["step", "axis_torque"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def axis_torque(p, s, y, q_ref, dq_ref, ddq_ref, diag):
     """Torque of one axis [N*m]; updates the velocity filter and the integral in ``s``."""
     ts = p[TS]  # s

@@ -49,7 +49,7 @@ def clip(v, lo, hi):
     return min(max(v, lo), hi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def torques(t, x, u, p: KernelParams, out):
     """Torques acting on the body [N*m], written into ``out``.
 
@@ -96,7 +96,7 @@ def torques(t, x, u, p: KernelParams, out):
     out[9] = da_phi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rhs_into(t, x, u, p: KernelParams, out, tq):
     """State derivative of the CE 150 written into ``out`` (``tq`` is a 10-float work buffer)."""
     torques(t, x, u, p, tq)
@@ -131,7 +131,7 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, p: KernelParams) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_stops(x, p: KernelParams):
     """Project the state onto the mechanical stops (a hard break after each integration substep).
 

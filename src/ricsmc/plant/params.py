@@ -30,11 +30,13 @@ class CE150Params:
     k_G: float = param(0.015, "N*m*s/(rad*MU)", 0.0, 1.0, "gyroscopic coefficient (S1)")
     a_phi: float = param(0.00414, "kg*m^2", 1e-5, 1.0, "azimuth inertia when inertia_model='constant' (S1)")
     inertia_model: str = param(
-        "constant", doc="azimuth inertia: 'constant' = a_phi (S1/S2); 'sin' = a_psi*sin(psi) (paper (46))",
+        "constant",
+        doc="azimuth inertia: 'constant' = a_phi (S1/S2); 'sin' = a_psi*sin(psi) (paper (46))",
         choices=("constant", "sin"),
     )
     centrifugal: str = param(
-        "paper", doc="'paper' = m_l*dphi^2*sin*cos (40); 'lagrangian' = 0.5*d(a_phi)/dpsi*dphi^2 (energy-consistent)",
+        "paper",
+        doc="'paper' = m_l*dphi^2*sin*cos (40); 'lagrangian' = 0.5*d(a_phi)/dpsi*dphi^2 (energy-consistent)",
         choices=("paper", "lagrangian"),
     )
     B_phi: float = param(0.00869, "N*m*s/rad", 0.0, 1.0, "azimuth viscous friction (S1)")

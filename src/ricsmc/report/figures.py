@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["fig_angles", "fig_errors", "fig_inputs", "fig_sigma", "MAX_POINTS", "axis_index"]
+__all__ = ["fig_angles", "fig_errors", "fig_inputs", "fig_sigma", "MAX_POINTS", "axis_index", "decimate"]
 
 MAX_POINTS = 20_000
 _AXIS = {"psi": 0, "elevation": 0, "phi": 1, "azimuth": 1}
@@ -34,8 +34,21 @@ def axis_index(axis: str) -> int:
         raise ValueError(f"axis must be one of {', '.join(_AXIS)}, got {axis!r}") from None
 
 
-def _stride(n: int) -> int:
-    return max(1, math.ceil(n / MAX_POINTS))
+def decimate(n: int, y: np.ndarray) -> np.ndarray:
+    """Indices of at most ``MAX_POINTS`` samples of ``y[:n]`` keeping each bucket's min and max.
+
+    A plain stride would alias a chattering input into a false slow pattern; the min/max envelope
+    keeps the band the signal fills.
+    """
+    if n <= MAX_POINTS:
+        return np.arange(n)
+    s = math.ceil(2 * n / (MAX_POINTS - 1))
+    m = n // s * s
+    Y = y[:m].reshape(-1, s)
+    base = np.arange(0, m, s)
+    i1, i2 = Y.argmin(axis=1), Y.argmax(axis=1)
+    idx = np.stack([base + np.minimum(i1, i2), base + np.maximum(i1, i2)], axis=1).ravel()
+    return np.append(idx, n - 1) if idx[-1] != n - 1 else idx
 
 
 def _valid(*arrays: np.ndarray) -> int:
@@ -55,10 +68,7 @@ def _label(name: str, r: Any, n: int) -> str:
 
 def _line(ax: Any, name: str, r: Any, t: np.ndarray, y: np.ndarray, **kw: Any) -> None:
     n = _valid(t, y)
-    s = _stride(n)
-    idx = np.arange(0, n, s)
-    if n and idx[-1] != n - 1:
-        idx = np.append(idx, n - 1)
+    idx = decimate(n, y)
     (line,) = ax.plot(t[idx], y[idx], label=_label(name, r, n), lw=1.0, **kw)
     if r.status != "ok" and n > 0:
         ax.plot([t[n - 1]], [y[n - 1]], marker="x", ms=9, mew=2, color=line.get_color())
@@ -80,8 +90,8 @@ def _reference(ax: Any, results: Mapping[str, Any], i: int) -> None:
     r = max(results.values(), key=lambda x: x.t.size)
     ref = np.degrees(r.ref[:, i, 0])
     n = _valid(r.t, ref)
-    s = _stride(n)
-    ax.plot(r.t[:n:s], ref[:n:s], "k--", lw=1.2, label="reference")
+    idx = decimate(n, ref)
+    ax.plot(r.t[idx], ref[idx], "k--", lw=1.2, label="reference")
 
 
 def fig_angles(results: Mapping[str, Any], axis: str, path: str | Path, title: str = "") -> Path:

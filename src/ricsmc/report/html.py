@@ -113,8 +113,10 @@ def write_report(
     parts.append(_claims_table(findings))
     runs = meta.get("runs") or []
     if runs:
-        parts.append("<h2>Runs</h2><table><tr><th>scenario</th><th>controller</th><th>status</th>"
-                     "<th>message</th><th>log</th></tr>")  # fmt: skip
+        parts.append(
+            "<h2>Runs</h2><table><tr><th>scenario</th><th>controller</th><th>status</th>"
+            "<th>message</th><th>log</th></tr>"
+        )
         for r in runs:
             cls = "yes" if r.get("status") == "ok" else "no"
             log = r.get("log", "")
@@ -127,9 +129,11 @@ def write_report(
                 f'<td class="text">{log_html}</td></tr>'
             )
         parts.append("</table>")
-    parts.append("<h2>Metrics</h2><p>SI units: errors in rad (iae in rad·s, ise in rad²·s, itae in rad·s²), "
-                 "overshoot in % of the step, settling time in s, control_tv in MU/s, control_energy in "
-                 "MU²·s, sat_fraction as a fraction of samples.</p>")  # fmt: skip
+    parts.append(
+        "<h2>Metrics</h2><p>SI units: errors in rad (iae in rad·s, ise in rad²·s, itae in rad·s²), "
+        "overshoot in % of the step, settling time in s, control_tv in MU/s, control_energy in "
+        "MU²·s, sat_fraction as a fraction of samples.</p>"
+    )
     parts.append(_metrics_table(rows))
     parts.append("<h2>Figures</h2>")
     for f in figures:

@@ -37,7 +37,14 @@ from ..sim.simulator import simulate
 from . import figures as F
 from .html import write_report
 
-__all__ = ["run_paper_study", "StudyOutput", "PAPER_SCENARIOS", "PAPER_CONFIGS", "plan_runs", "evaluate_claims"]
+__all__ = [
+    "run_paper_study",
+    "StudyOutput",
+    "PAPER_SCENARIOS",
+    "PAPER_CONFIGS",
+    "plan_runs",
+    "evaluate_claims",
+]
 
 PAPER_SCENARIOS = ("paper-sim", "paper-ballast")
 #: configuration name -> (RIC-ISMC controller, DOB-SMC controller)
@@ -45,8 +52,9 @@ PAPER_CONFIGS: dict[str, tuple[str, str]] = {
     "paper-literal": ("ric-ismc", "dob-smc"),
     "retuned": ("ric-ismc-retuned", "dob-smc-retuned"),
 }
-STOP_GRACE = 5.0  # s, stop contacts before this time are not counted against stability
+STOP_GRACE = 5.0  # s, stop contacts before this time are not reported
 SAT_LIMIT = 0.5  # elevation saturation fraction above which a run is not called stabilised
+SS_LIMIT = 1.0  # deg: a run settles when the steady-state error of every step segment is below this
 
 
 @dataclass
@@ -109,8 +117,16 @@ def _row(rows: Sequence[Mapping[str, Any]], scenario: str, controller: str, axis
     raise KeyError((scenario, controller, axis))
 
 
-def _compare(rows: Sequence[Mapping[str, Any]], results: Mapping[tuple[str, str], SimResult], scenario: str,
-             ric: str, dob: str, axis: str, keys: tuple[str, ...], fig: str) -> tuple[str, str]:  # fmt: skip
+def _compare(
+    rows: Sequence[Mapping[str, Any]],
+    results: Mapping[tuple[str, str], SimResult],
+    scenario: str,
+    ric: str,
+    dob: str,
+    axis: str,
+    keys: tuple[str, ...],
+    fig: str,
+) -> tuple[str, str]:
     """Verdict and evidence for "ric has lower ``keys`` than dob on ``axis`` of ``scenario``"."""
     rr, rd = results[(scenario, ric)], results[(scenario, dob)]
     if rr.status != "ok":
@@ -121,37 +137,72 @@ def _compare(rows: Sequence[Mapping[str, Any]], results: Mapping[tuple[str, str]
         return "partly", f"{dob} diverged ({rd.message}); " + "; ".join(parts)
     better = [a[k] < b[k] for k in keys]
     verdict = "yes" if all(better) else ("partly" if any(better) else "no")
-    return verdict, "; ".join(parts) + f" ({scenario}, {fig})"
+    evidence = "; ".join(parts) + f" ({scenario}, {fig})"
+    # an ordering between runs that do not track (stops, saturation) is not the claimed behaviour
+    unstable = [c for c, r in ((ric, rr), (dob, rd)) if _problems(r, rows, scenario, c)]
+    if unstable and verdict == "yes":
+        verdict = "partly"
+        evidence += f"; but {' and '.join(unstable)} not stabilised (see the stability claim)"
+    return verdict, evidence
 
 
-def _stabilised(results: Mapping[tuple[str, str], SimResult], rows: Sequence[Mapping[str, Any]],
-                runs: Sequence[tuple[str, str]]) -> tuple[str, str]:  # fmt: skip
+def _stop_seconds(r: SimResult) -> float:
+    """Seconds after STOP_GRACE during which a mechanical stop was touched."""
+    return float(np.count_nonzero(r.stops[r.t >= STOP_GRACE])) * r.Ts
+
+
+def _problems(r: SimResult, rows: Sequence[Mapping[str, Any]], s: str, c: str) -> list[str]:
+    """Why run ``(s, c)`` does not count as stabilised (empty when it does).
+
+    Stabilised means: the run finished, every step segment settles (steady-state error below SS_LIMIT on
+    both axes) and the elevation input is not saturated most of the time. A limit cycle between the stops
+    fails the settling test; a transient overshoot that touches a stop and then settles does not, and is
+    reported as a fact.
+    """
+    sat = _row(rows, s, c, "psi")["sat_fraction"]
+    why = []
+    if r.status != "ok":
+        why.append(r.message or r.status)
+    if not sat < SAT_LIMIT:
+        why.append(f"elevation input saturated {100 * sat:.0f} % of the time")
+    for axis in ("psi", "phi"):
+        ss = np.degrees(_row(rows, s, c, axis)["ss_error"])
+        if not ss < SS_LIMIT:
+            why.append(f"{axis} does not settle (steady-state error {ss:.2f} deg)")
+    secs = _stop_seconds(r)
+    if why and secs > 0:
+        why.append(f"touches a mechanical stop for {secs:.1f} s")
+    return why
+
+
+def _stabilised(
+    results: Mapping[tuple[str, str], SimResult],
+    rows: Sequence[Mapping[str, Any]],
+    runs: Sequence[tuple[str, str]],
+) -> tuple[str, str]:
     good, evidence = 0, []
     for s, c in runs:
-        r = results[(s, c)]
-        sat = _row(rows, s, c, "psi")["sat_fraction"]
-        late = np.flatnonzero(r.stops[r.t >= STOP_GRACE])
-        why = []
-        if r.status != "ok":
-            why.append(r.message or r.status)
-        if not sat < SAT_LIMIT:
-            why.append(f"elevation input saturated {100 * sat:.0f} % of the time")
-        if late.size:
-            t_hit = float(r.t[r.t >= STOP_GRACE][late[0]])
-            why.append(f"hits a mechanical stop at t = {t_hit:.2f} s")
+        why = _problems(results[(s, c)], rows, s, c)
         if why:
             evidence.append(f"{c} on {s}: " + ", ".join(why))
         else:
             good += 1
-            evidence.append(f"{c} on {s}: ok, elevation saturated {100 * sat:.0f} %, no stop contact after "
-                            f"{STOP_GRACE:g} s")  # fmt: skip
+            sat = _row(rows, s, c, "psi")["sat_fraction"]
+            evidence.append(
+                f"{c} on {s}: settles, elevation saturated {100 * sat:.0f} %, stop contact "
+                f"{_stop_seconds(results[(s, c)]):.1f} s after {STOP_GRACE:g} s"
+            )
     verdict = "yes" if good == len(runs) else ("no" if good == 0 else "partly")
     return verdict, "; ".join(evidence)
 
 
-def evaluate_claims(rows: Sequence[Mapping[str, Any]], results: Mapping[tuple[str, str], SimResult],
-                    configs: Mapping[str, tuple[str, ...]], angles_from: str,
-                    errors_from: str) -> list[dict[str, str]]:  # fmt: skip
+def evaluate_claims(
+    rows: Sequence[Mapping[str, Any]],
+    results: Mapping[tuple[str, str], SimResult],
+    configs: Mapping[str, tuple[str, ...]],
+    angles_from: str,
+    errors_from: str,
+) -> list[dict[str, str]]:
     """The paper's claims checked against the metrics: dicts with claim, reproduces, evidence."""
     out: list[dict[str, str]] = []
 
@@ -160,24 +211,36 @@ def evaluate_claims(rows: Sequence[Mapping[str, Any]], results: Mapping[tuple[st
 
     scenarios = list(dict.fromkeys(s for s, _ in results))
     for cfg, (ric, dob) in configs.items():
-        add(f"[{cfg}] {ric} and {dob} gains stabilise the twin (all runs finish, elevation input saturated "
-            f"< {100 * SAT_LIMIT:.0f} % of the time, no stop contact after {STOP_GRACE:g} s)",
-            _stabilised(results, rows, [(s, c) for s in scenarios for c in (ric, dob)]))  # fmt: skip
+        add(
+            f"[{cfg}] {ric} and {dob} gains stabilise the twin (all runs finish, every step settles to "
+            f"< {SS_LIMIT:g} deg steady-state error, elevation input saturated < {100 * SAT_LIMIT:.0f} % of the time)",
+            _stabilised(results, rows, [(s, c) for s in scenarios for c in (ric, dob)]),
+        )
         err = ("max_abs_error", "iae")
-        add(f"[{cfg}] RIC-ISMC has lower max error and IAE than DOB-SMC on the elevation over the whole "
-            "range (Fig. 8)", _compare(rows, results, angles_from, ric, dob, "psi", err, "Fig. 8"))  # fmt: skip
-        add(f"[{cfg}] RIC-ISMC has lower max error and IAE than DOB-SMC on the azimuth over the whole "
-            "range (Fig. 9)", _compare(rows, results, angles_from, ric, dob, "phi", err, "Fig. 9"))  # fmt: skip
-        add(f"[{cfg}] RIC-ISMC keeps a smaller elevation error than DOB-SMC with the ballast disturbance "
-            "(Fig. 10)", _compare(rows, results, errors_from, ric, dob, "psi", err, "Fig. 10"))  # fmt: skip
-        add(f"[{cfg}] RIC-ISMC keeps a smaller azimuth error than DOB-SMC with the ballast disturbance "
-            "(Fig. 11)", _compare(rows, results, errors_from, ric, dob, "phi", err, "Fig. 11"))  # fmt: skip
+        add(
+            f"[{cfg}] RIC-ISMC has lower max error and IAE than DOB-SMC on the elevation over the whole range (Fig. 8)",
+            _compare(rows, results, angles_from, ric, dob, "psi", err, "Fig. 8"),
+        )
+        add(
+            f"[{cfg}] RIC-ISMC has lower max error and IAE than DOB-SMC on the azimuth over the whole range (Fig. 9)",
+            _compare(rows, results, angles_from, ric, dob, "phi", err, "Fig. 9"),
+        )
+        add(
+            f"[{cfg}] RIC-ISMC keeps a smaller elevation error than DOB-SMC with the ballast disturbance (Fig. 10)",
+            _compare(rows, results, errors_from, ric, dob, "psi", err, "Fig. 10"),
+        )
+        add(
+            f"[{cfg}] RIC-ISMC keeps a smaller azimuth error than DOB-SMC with the ballast disturbance (Fig. 11)",
+            _compare(rows, results, errors_from, ric, dob, "phi", err, "Fig. 11"),
+        )
         v1 = _compare(rows, results, errors_from, ric, dob, "psi", ("control_tv",), "Fig. 12")
         v2 = _compare(rows, results, errors_from, ric, dob, "phi", ("control_tv",), "Fig. 12")
         verdicts = {v1[0], v2[0]}
         verdict = "yes" if verdicts == {"yes"} else ("no" if verdicts == {"no"} else "partly")
-        add(f"[{cfg}] RIC-ISMC inputs chatter less than DOB-SMC's (total variation of u1 and u2, Fig. 12)",
-            (verdict, f"u1 {v1[1]}; u2 {v2[1]}"))  # fmt: skip
+        add(
+            f"[{cfg}] RIC-ISMC inputs chatter less than DOB-SMC's (total variation of u1 and u2, Fig. 12)",
+            (verdict, f"u1 {v1[1]}; u2 {v2[1]}"),
+        )
     return out
 
 
@@ -227,8 +290,10 @@ def run_paper_study(
     angles_from = angles_from or scenarios[0]
     errors_from = errors_from or scenarios[-1]
     plan = plan_runs(scenarios, configs)
-    log(f"study started: ricsmc {__version__}, scenarios {', '.join(scenarios)}, configurations "
-        f"{', '.join(f'{k}={v}' for k, v in configs.items())}, duration_scale {duration_scale:g}")  # fmt: skip
+    log(
+        f"study started: ricsmc {__version__}, scenarios {', '.join(scenarios)}, configurations "
+        f"{', '.join(f'{k}={v}' for k, v in configs.items())}, duration_scale {duration_scale:g}"
+    )
     # resolve every scenario and controller first: a typo fails here, not after an hour of runs
     resolved: dict[str, Scenario] = {}
     try:
@@ -266,8 +331,15 @@ def run_paper_study(
             msg = f"diverged {s} / {c}: {r.message}; partial log {path.relative_to(out)}"
         log(msg)
         notify(msg)
-        runs.append({"scenario": s, "controller": c, "status": r.status, "message": r.message,
-                     "log": path.relative_to(out).as_posix()})  # fmt: skip
+        runs.append(
+            {
+                "scenario": s,
+                "controller": c,
+                "status": r.status,
+                "message": r.message,
+                "log": path.relative_to(out).as_posix(),
+            }
+        )
     metrics_csv = _write_csv(out / "metrics.csv", rows)
     log(f"metrics written: {metrics_csv.name} ({len(rows)} rows)")
     figs: list[dict[str, Any]] = []
@@ -275,14 +347,33 @@ def run_paper_study(
         ra = {c: results[(angles_from, c)] for c in pair}
         re = {c: results[(errors_from, c)] for c in pair}
         specs = [
-            ("fig08", f"fig08_elevation_{cfg}.png", f"Elevation, {angles_from}, {cfg}", F.fig_angles, ra, "psi"),
+            (
+                "fig08",
+                f"fig08_elevation_{cfg}.png",
+                f"Elevation, {angles_from}, {cfg}",
+                F.fig_angles,
+                ra,
+                "psi",
+            ),
             ("fig09", f"fig09_azimuth_{cfg}.png", f"Azimuth, {angles_from}, {cfg}", F.fig_angles, ra, "phi"),
-            ("fig10", f"fig10_elevation_error_{cfg}.png", f"Elevation error, {errors_from}, {cfg}", F.fig_errors,
-             re, "psi"),
-            ("fig11", f"fig11_azimuth_error_{cfg}.png", f"Azimuth error, {errors_from}, {cfg}", F.fig_errors,
-             re, "phi"),
+            (
+                "fig10",
+                f"fig10_elevation_error_{cfg}.png",
+                f"Elevation error, {errors_from}, {cfg}",
+                F.fig_errors,
+                re,
+                "psi",
+            ),
+            (
+                "fig11",
+                f"fig11_azimuth_error_{cfg}.png",
+                f"Azimuth error, {errors_from}, {cfg}",
+                F.fig_errors,
+                re,
+                "phi",
+            ),
             ("fig12", f"fig12_inputs_{cfg}.png", f"Inputs, {errors_from}, {cfg}", F.fig_inputs, re, None),
-        ]  # fmt: skip
+        ]
         for key, fname, title, fn, res, axis in specs:
             if axis is None:
                 fn(res, out / fname, title)
@@ -303,8 +394,8 @@ def run_paper_study(
             f"{angles_from}, Figs. 10-12 from {errors_from}.",
             "Configurations: " + "; ".join(f"{k}: {' vs '.join(v)}" for k, v in configs.items()) + ".",
             f"Logs are decimated by {log_every}; metrics use every sample.",
-            "'yes' means the twin shows the claimed ordering in the metrics; it does not compare numbers with "
-            "the paper's figures.",
+            "'yes' means the twin shows the claimed ordering in the metrics; it does not compare numbers "
+            "with the paper's figures.",
         ],
         "runs": runs,
         "scenarios": {n: sc.to_dict() for n, sc in resolved.items()},

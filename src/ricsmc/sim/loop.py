@@ -18,9 +18,9 @@ HALF_PI = math.pi / 2.0
 MAX_RATE = 200.0  # rad/s: body rates beyond this mean the integration has diverged
 
 
-# Not cached: numba cannot pickle the dispatcher-typed arguments (rhs, step) into its cache index.
+# Not cached: numba cannot pickle the dispatcher-typed argument (step) into its cache index.
 @njit
-def closed_loop(rhs_into, step, x, kp, cp, cs, R, noise, ts, n_sub, res, X, Y, U, D, TQ, STOP):
+def closed_loop(step, x, kp, cp, cs, R, noise, ts, n_sub, res, X, Y, U, D, TQ, STOP):
     """Run len(R) control periods from state ``x`` (modified in place).
 
     Per period k at t = k Ts: measure y (Table I angles, noise, quantisation to ``res`` if res > 0),
@@ -60,7 +60,7 @@ def closed_loop(rhs_into, step, x, kp, cp, cs, R, noise, ts, n_sub, res, X, Y, U
             TQ[k, i] = work[i]
         hit = 0
         for j in range(n_sub):
-            rk4_step(rhs_into, t + j * h, x, u, kp, h, k1, k2, k3, k4, xt, work)
+            rk4_step(t + j * h, x, u, kp, h, k1, k2, k3, k4, xt, work)
             hit |= apply_stops(x, kp)
         STOP[k] = hit
         for i in range(NX):

@@ -1,16 +1,22 @@
-"""Fixed-step classical Runge-Kutta integrator (order 4) for kernels ``rhs_into(t, x, u, p, out, work)``."""
+"""Fixed-step classical Runge-Kutta integrator (order 4) for the plant kernel ``rhs_into(t, x, u, p, out, work)``.
+
+The right-hand side is bound at compile time (inlined) rather than passed as an argument: passing numba
+functions as arguments prevents inlining and costs about 40 % of the loop time (benchmarks/README.md).
+"""
 
 from __future__ import annotations
 
 from numba import njit
+
+from ..plant.ce150 import rhs_into
 
 __all__ = ["ORDER", "rk4_step"]
 
 ORDER = 4  # declared convergence order; verified by tests/test_integrator.py
 
 
-@njit
-def rk4_step(rhs_into, t, x, u, p, h, k1, k2, k3, k4, xt, work):
+@njit(cache=True, inline="always")
+def rk4_step(t, x, u, p, h, k1, k2, k3, k4, xt, work):
     """Advance ``x`` in place by one RK4 step of size ``h`` with input ``u`` held constant (ZOH).
 
     x_{n+1} = x_n + h/6 (k1 + 2 k2 + 2 k3 + k4).

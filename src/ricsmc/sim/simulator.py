@@ -14,7 +14,7 @@ from ..control._layout import ND
 from ..control.actuator import inverse_propeller, propeller
 from ..control.controllers import Controller, build_controller, open_loop_controller
 from ..control.reference import axis_reference
-from ..plant.ce150 import NX, PHI, PSI, W1, W1A, W2, W2A, XB, ZR, rhs_into
+from ..plant.ce150 import NX, PHI, PSI, W1, W1A, W2, W2A, XB, ZR
 from ..plant.params import CE150Params, kernel_params
 from ..scenario import Scenario, perturb
 from .loop import DIVERGED, NONFINITE, closed_loop
@@ -65,7 +65,9 @@ def _openloop_table(sc: Scenario) -> np.ndarray:
     n = len(ol.times)
     for key in ("u1", "u2", "u3"):
         if len(getattr(ol, key)) != n:
-            raise ConfigError(f"openloop.{key} must have {n} elements (one per openloop.times), got {len(getattr(ol, key))}")
+            raise ConfigError(
+                f"openloop.{key} must have {n} elements (one per openloop.times), got {len(getattr(ol, key))}"
+            )
     return np.column_stack([ol.times, ol.u1, ol.u2, ol.u3]).astype(np.float64)
 
 
@@ -120,7 +122,7 @@ def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int
     TQ = np.zeros((n, 10))
     STOP = np.zeros(n, dtype=np.int64)
     t0 = time.perf_counter()
-    done, status = closed_loop(rhs_into, ctrl.kernel, x, kp, ctrl.params, cs, R, noise, sc.Ts, sc.substeps, res,
+    done, status = closed_loop(ctrl.kernel, x, kp, ctrl.params, cs, R, noise, sc.Ts, sc.substeps, res,
                                X, Y, U, D, TQ, STOP)  # fmt: skip
     wall = time.perf_counter() - t0
     events: list[tuple[float, str]] = []
