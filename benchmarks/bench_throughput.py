@@ -30,10 +30,8 @@ import sys
 import tempfile
 import time
 
-# ``closed_loop`` takes numba dispatchers as arguments and is declared cache=True: its on-disk cache never
-# hits across processes (the dispatcher type is per process) and a shared index holding stale entries makes
-# the save fail with "ReferenceError: underlying object has vanished". Use a private, throw-away cache
-# directory unless the caller chose one; the warm-up call pays the compilation either way.
+# Measure from a cold, private numba cache so that a stale shared cache cannot affect the figures; the
+# warm-up call pays the compilation either way.
 if "NUMBA_CACHE_DIR" not in os.environ:
     _cache = tempfile.mkdtemp(prefix="ricsmc-bench-numba-")
     os.environ["NUMBA_CACHE_DIR"] = _cache
