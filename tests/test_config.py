@@ -54,7 +54,7 @@ def test_bad_scenario_file_names_the_field(tmp_path, text, match):
 
 
 def test_base_scenario_file_overrides_only_what_it_sets(tmp_path):
-    """Oracle: documented ``base = "nominal"`` semantics: the shipped scenario with the file's keys merged over."""
+    """Oracle: documented ``base = "nominal"`` semantics: the shipped scenario, the file's keys merged over."""
     sc = load_scenario(_write(tmp_path, 'base = "nominal"\nduration = 5.0\n[reference.psi]\nsmoothing = 3.0\n'))
     nominal = load_scenario("nominal")
     assert sc.duration == 5.0 and nominal.duration == 60.0
@@ -99,7 +99,7 @@ def test_velocity_filter_bound_is_checked_at_build():
 
 
 def test_worst_case_uncertainty_uses_documented_signs():
-    """Oracle: the documented rule true = nominal (1 + delta) with delta = WORST_CASE_SIGNS[p] * level: lighter
+    """Oracle: the documented rule true = nominal (1 + delta), delta = WORST_CASE_SIGNS[p] * level: lighter
     bodies, slower motors, less viscous damping, more Coulomb friction (scenario.py)."""
     nom = CE150Params()
     unc = UncertaintyConfig(mode="worst", level=0.3)
@@ -116,7 +116,7 @@ def test_worst_case_uncertainty_uses_documented_signs():
 
 
 def test_random_uncertainty_is_bounded_and_seeded():
-    """Oracle: the documented rule |delta| <= level, uniform and seeded; mode 'none' returns the nominal plant."""
+    """Oracle: the documented rule |delta| <= level, uniform and seeded; mode 'none' gives the nominal plant."""
     nom = CE150Params()
     unc = UncertaintyConfig(mode="random", level=0.3)
     true, delta = perturb(nom, unc, seed=1)

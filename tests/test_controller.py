@@ -106,8 +106,8 @@ def test_sigma_reaches_band_within_reaching_time_bound_and_stays():
     5000 rad/s)."""
     a_n, lam, l1, l2, ts = A_PSI, 3.5, 0.1, 4.0, 1e-4
     rho = 0.008  # N*m, < eta2 = 0.0175
-    t, _, sig = _generic_loop(a_n, lam, l1, l2, ts, 5000.0, 0.8, 2.0, lambda t: 0.006 * math.sin(3.0 * t + 0.3),
-                              q0=0.1)  # fmt: skip
+    d = lambda t: 0.006 * math.sin(3.0 * t + 0.3)  # noqa: E731  |d| < rho
+    t, _, sig = _generic_loop(a_n, lam, l1, l2, ts, 5000.0, 0.8, 2.0, d, q0=0.1)
     band = 5.0 * l2 * ts
     t_r = reaching_time_bound(sig[0], a_n * l2, rho, a_n)
     assert sig[0] == pytest.approx(2 * lam * 0.1)  # sigma0 = 2 Lambda e0
@@ -142,7 +142,7 @@ def _actuator_params(signed: bool, n_lead: int = 0) -> np.ndarray:
 
 
 def test_torque_to_voltage_saturates_to_table_i():
-    """Oracle: Table I input ranges u1 in [0, 0.6], u2 in [-0.3, 0.3] MU; inside them the static map is (48)^-1."""
+    """Oracle: Table I input ranges u1 in [0, 0.6], u2 in [-0.3, 0.3] MU; inside, the static map is (48)^-1."""
     main, tail = _actuator_params(False), _actuator_params(True)
     s = np.zeros(NS)
     assert torque_to_voltage(1.0, main, s) == 0.6

@@ -5,6 +5,7 @@ Each test names its oracle in its docstring.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -42,18 +43,22 @@ def test_rk4_converges_with_declared_order(rk4):
     assert rk4_module.ORDER - 0.3 <= slope <= rk4_module.ORDER + 0.3, (slope, errs)
 
 
+# 0.2 s of the nominal scenario with the first elevation step moved to t = 0.05 s (a non-trivial command)
+SHORT = {"duration": 0.2, "reference": {"psi": {"times": [0.0, 0.05, 30.0]}}}
+
 _CHILD = textwrap.dedent(
     """
+    import json
     import sys
     import numpy as np
     from numba import config
     assert config.DISABLE_JIT, "the child must run the kernels in CPython"
     from ricsmc.scenario import load_scenario
     from ricsmc.sim.simulator import simulate
+    SHORT = json.loads(sys.argv[2])
     out = {}
     for name in ("ric-ismc", "dob-smc"):
-        r = simulate(load_scenario("nominal", {"duration": 0.2, "reference": {"psi": {"times": [0.0, 10.0, 30.0]}}}),
-                     name)
+        r = simulate(load_scenario("nominal", SHORT), name)
         out[name + "_x"] = r.x
         out[name + "_u"] = r.u
     np.savez(sys.argv[1], **out)
@@ -62,10 +67,10 @@ _CHILD = textwrap.dedent(
 
 
 @pytest.mark.parametrize("name", ["ric-ismc", "dob-smc"])
-def test_numba_matches_cpython_interpretation(tmp_path_factory, name, _cpython_runs):
+def test_numba_matches_cpython_interpretation(name, _cpython_runs):
     """Oracle: second implementation. The same kernels interpreted by CPython (NUMBA_DISABLE_JIT=1, in a
     subprocess) give the same closed-loop trajectory as the jitted ones, to rtol 1e-9, atol 1e-12."""
-    sc = load_scenario("nominal", {"duration": 0.2, "reference": {"psi": {"times": [0.0, 10.0, 30.0]}}})
+    sc = load_scenario("nominal", SHORT)
     r = simulate(sc, name)
     np.testing.assert_allclose(r.x, _cpython_runs[name + "_x"], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(r.u, _cpython_runs[name + "_u"], rtol=1e-9, atol=1e-12)
@@ -75,8 +80,8 @@ def test_numba_matches_cpython_interpretation(tmp_path_factory, name, _cpython_r
 def _cpython_runs(tmp_path_factory):
     path = tmp_path_factory.mktemp("nojit") / "runs.npz"
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    proc = subprocess.run([sys.executable, "-c", _CHILD, str(path)], env=env, capture_output=True, text=True,
-                          timeout=120)  # fmt: skip
+    cmd = [sys.executable, "-c", _CHILD, str(path), json.dumps(SHORT)]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     with np.load(path) as data:
         return dict(data)

@@ -22,7 +22,7 @@ LOSSLESS = dict(B_psi=0.0, C_psi=0.0, B_phi=0.0, C_phi=0.0)
 
 @pytest.mark.parametrize("u1", [0.42, 0.5, 0.55])
 def test_static_elevation_matches_equilibrium_of_39(open_loop, u1):
-    """Oracle: equilibrium of (39) at rest, tau1(u1) = tau_g sin(psi), i.e. psi = asin(tau1/tau_g) from the vertical.
+    """Oracle: equilibrium of (39) at rest, tau1(u1) = tau_g sin(psi): psi = asin(tau1/tau_g) from the vertical.
 
     C_psi = 0 (no stiction band), K = 0 (no reaction torque, so the azimuth stays at rest and the
     gyroscopic and centrifugal terms vanish), stops widened to +-90 deg and never reached: the run starts
@@ -55,7 +55,7 @@ def test_steady_azimuth_rate_matches_44(open_loop):
 
 
 def test_rhs_is_stationary_at_the_44_steady_state():
-    """Oracle: closed-form steady state of (44), (47), (49): every derivative but phi = phi' vanishes exactly."""
+    """Oracle: closed-form steady state of (44), (47), (49): every derivative but phi' vanishes exactly."""
     p = CE150Params(C_phi=0.0)
     kp = kernel_params(p)
     u1, u2 = 0.3, -0.12
@@ -109,8 +109,9 @@ def test_energy_conserved_pure_elevation_swing(rk4):
 
 def test_energy_conserved_lagrangian_spinning_azimuth(rk4):
     """Oracle: physical invariant. With a_phi = a_psi sin(psi) (46), the Lagrangian centrifugal term
-    0.5 a_phi'(psi) phi'^2 and the inertia-rate term in (44), E = a_psi psi'^2/2 + a_phi phi'^2/2 - tau_g cos psi
-    is conserved while the azimuth spins and exchanges energy with the elevation."""
+    0.5 a_phi'(psi) phi'^2 and the inertia-rate term in (44), the energy
+    E = a_psi psi'^2/2 + a_phi phi'^2/2 - tau_g cos psi is conserved while the azimuth spins and exchanges
+    energy with the elevation."""
     p = CE150Params(**LOSSLESS, centrifugal="lagrangian", inertia_model="sin")
     traj, drift = _swing(rk4, p, 20.0, 2.0)
     assert np.ptp(traj[:, DPHI]) > 0.05  # the azimuth rate really varies (energy is exchanged)
@@ -118,17 +119,18 @@ def test_energy_conserved_lagrangian_spinning_azimuth(rk4):
 
 
 def test_paper_centrifugal_term_does_not_conserve_energy(rk4):
-    """Oracle: documented finding about (40). The paper's tau_cf = m l phi'^2 sin cos with m l = tau_g/g is not
-    the derivative of the kinetic energy a_psi sin(psi) phi'^2/2, so with a spinning azimuth the same lossless
-    run drifts by far more than the integrator error (> 1e-6, versus < 1e-8 for the Lagrangian form)."""
+    """Oracle: documented finding about (40). The paper's tau_cf = m l phi'^2 sin cos, m l = tau_g/g, is not
+    the derivative of the kinetic energy a_psi sin(psi) phi'^2/2, so with a spinning azimuth the same
+    lossless run drifts by far more than the integrator error (> 1e-6, versus < 1e-8 for the Lagrangian
+    form): a fact of (40), not of the integrator."""
     p = CE150Params(**LOSSLESS, centrifugal="paper", inertia_model="sin")
     _, drift = _swing(rk4, p, 20.0, 2.0)
     assert drift > 1e-6
 
 
 def test_elevation_stops_hold(open_loop):
-    """Oracle: invariant, Table I output range. Full main motor for 10 s drives the body onto the upper stop and
-    never past it; with u1 = 0 it falls and rests on the lower stop (inelastic, restitution 0)."""
+    """Oracle: invariant, Table I output range. Full main motor for 10 s drives the body onto the upper stop
+    and never past it; with u1 = 0 it falls and rests on the lower stop (inelastic, restitution 0)."""
     up = simulate(open_loop(0.6, 0.0, psi_deg=-45.0, duration=10.0))
     assert up.psi.max() <= math.radians(45.0) + 1e-12
     assert up.psi[-1] == pytest.approx(math.radians(45.0), abs=1e-12)
@@ -140,7 +142,7 @@ def test_elevation_stops_hold(open_loop):
 
 
 def test_azimuth_stop_holds(open_loop):
-    """Oracle: invariant, Table I azimuth range +-130 deg (S3): full tail input reaches the stop and stays on it."""
+    """Oracle: invariant, Table I azimuth range +-130 deg (S3): full tail input reaches the stop, stays on it."""
     res = simulate(open_loop(0.0, 0.3, psi_deg=-45.0, duration=10.0))
     assert res.phi.max() <= math.radians(130.0) + 1e-12
     assert res.phi[-1] == pytest.approx(math.radians(130.0), abs=1e-12)
@@ -148,7 +150,7 @@ def test_azimuth_stop_holds(open_loop):
 
 
 def test_apply_stops_projects_and_reports(nominal_kp):
-    """Oracle: closed form of the inelastic stop: the state is put on the stop, the velocity into it zeroed."""
+    """Oracle: closed form of the stop: the state is put on the stop, the velocity into it reversed x e."""
     x = np.zeros(NX)
     x[PSI], x[DPSI] = nominal_kp.psi_hi + 0.1, 2.0
     x[PHI], x[DPHI] = nominal_kp.phi_lo - 0.1, -1.0

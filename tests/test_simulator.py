@@ -109,14 +109,11 @@ def test_paper_literal_ric_ismc_azimuth_limit_cycle(paper_literal):
     assert np.ptp(res.phi[before]) > math.radians(20.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG controllers._make_init: the ric-ismc integrator preload ignores the switching term, so the "
-    "trimmed start commands u = [0.6, 0.3] and the elevation hits a stop at t ~ 6.2 s with a constant reference",
-)
 def test_paper_literal_ric_ismc_holds_trim_before_the_first_step(paper_literal):
-    """Oracle: equilibrium. Started trimmed at the reference (e = de = 0, preloaded integrator), the elevation
-    stays off the stops until the reference first moves at t = 10 s (with a consistent preload it stays at 0)."""
+    """Oracle: equilibrium. Started trimmed at the reference (e = de = 0, consistently preloaded integrator),
+    the elevation holds psi = 0 until the reference first moves at t = 10 s. Regression: an integrator-only
+    preload saturated the first command and put the elevation on a stop at t ~ 6.2 s."""
     res = paper_literal
     before = res.t < 10.0
     assert not _on_elevation_stop(res)[before].any()
+    assert np.abs(res.psi[before]).max() < math.radians(0.1)

@@ -9,13 +9,14 @@ from numba import njit
 from ..plant.ce150 import DPHI, DPSI, NX, PHI, PSI, W1, W2, apply_stops, torques
 from .rk4 import rk4_step
 
-__all__ = ["closed_loop", "OK", "NONFINITE", "DIVERGED", "HALF_PI", "MAX_RATE"]
+__all__ = ["closed_loop", "OK", "NONFINITE", "DIVERGED", "HALF_PI", "MAX_RATE", "MAX_MOTOR"]
 
 OK = 0
 NONFINITE = 1
 DIVERGED = 2
 HALF_PI = math.pi / 2.0
 MAX_RATE = 200.0  # rad/s: body rates beyond this mean the integration has diverged
+MAX_MOTOR = 1e3  # MU: motor speeds beyond this mean the integration has diverged
 
 
 # Not cached: numba cannot pickle the dispatcher-typed argument (step) into its cache index.
@@ -66,7 +67,7 @@ def closed_loop(step, x, kp, cp, cs, R, noise, ts, n_sub, res, X, Y, U, D, TQ, S
         for i in range(NX):
             if not math.isfinite(x[i]):
                 return k + 1, NONFINITE
-        if abs(x[DPSI]) > MAX_RATE or abs(x[DPHI]) > MAX_RATE or abs(x[W1]) > 1e3 or abs(x[W2]) > 1e3:
+        if abs(x[DPSI]) > MAX_RATE or abs(x[DPHI]) > MAX_RATE or abs(x[W1]) > MAX_MOTOR or abs(x[W2]) > MAX_MOTOR:
             return k + 1, DIVERGED
         if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             return k + 1, NONFINITE

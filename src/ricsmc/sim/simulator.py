@@ -17,7 +17,7 @@ from ..control.reference import axis_reference
 from ..plant.ce150 import NX, PHI, PSI, W1, W1A, W2, W2A, XB, ZR
 from ..plant.params import CE150Params, kernel_params
 from ..scenario import Scenario, perturb
-from .loop import DIVERGED, NONFINITE, closed_loop
+from .loop import DIVERGED, MAX_MOTOR, MAX_RATE, NONFINITE, closed_loop
 from .result import SimResult, SimulationError
 
 __all__ = ["simulate", "trim", "build_references", "make_controller"]
@@ -135,7 +135,11 @@ def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int
     result = SimResult(t[:m], R[:m], Y[:m], X[:m], U[:m], D[:m], TQ[:m], STOP[:m], sc, ctrl.name, seed, true_p, delta,
                        events=events, wall_time=wall)  # fmt: skip
     if status in (NONFINITE, DIVERGED):
-        kind = "non-finite state" if status == NONFINITE else f"body rate above {200:g} rad/s"
+        kind = (
+            "non-finite state"
+            if status == NONFINITE
+            else f"body rate above {MAX_RATE:g} rad/s or motor speed above {MAX_MOTOR:g} MU"
+        )
         result.status = "diverged"
         result.message = (
             f"simulation of {sc.name!r} with {ctrl.name!r} stopped at t = {t[m - 1]:.4f} s: {kind} "
