@@ -41,12 +41,9 @@ import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import ricsmc  # noqa: E402
-from ricsmc.control.actuator import propeller  # noqa: E402
 from ricsmc.plant import ce150  # noqa: E402
-from ricsmc.plant.ce150 import NX, PHI, PSI, W1, W1A, W2, W2A, XB, ZR, apply_stops  # noqa: E402
-from ricsmc.plant.params import kernel_params  # noqa: E402
-from ricsmc.scenario import perturb  # noqa: E402
-from ricsmc.sim.simulator import build_references, make_controller, trim  # noqa: E402
+from ricsmc.plant.ce150 import NX, PHI, PSI, apply_stops  # noqa: E402
+from ricsmc.sim.simulator import prepare  # noqa: E402
 
 CONTROLLER = "ric-ismc"
 TARGET_RTF = 2000.0  # x real time, one core, Ts = 1 ms
@@ -89,30 +86,9 @@ def bench_numba(sc: ricsmc.Scenario, repeats: int) -> tuple[dict, np.ndarray]:
 # --------------------------------------------------------------------------------------------- scipy
 def scipy_loop(sc: ricsmc.Scenario, seed: int | None = None) -> np.ndarray:
     """The closed loop of ``simulate()`` with solve_ivp; returns X (n, NX) logged at the start of each Ts."""
-    seed = sc.seed if seed is None else int(seed)
-    ctrl = make_controller(sc, CONTROLLER)
-    true_p, _ = perturb(sc.plant, sc.uncertainty, seed)
-    kp = kernel_params(true_p, sc.wind)
-    n = int(round(sc.duration / sc.Ts))
-    t = np.arange(n) * sc.Ts
-    psi0 = math.radians(sc.initial.psi_deg)
-    phi0 = math.radians(sc.initial.phi_deg)
-    x = np.zeros(NX)
-    x[PSI] = psi0 + math.pi / 2
-    x[PHI] = phi0
-    x[XB] = sc.ballast.initial
-    tau0 = np.zeros(2)
-    if sc.initial.trim:
-        u1, u2 = trim(true_p, psi0, sc.ballast.initial)
-        x[W1A] = x[W1] = x[ZR] = u1
-        x[W2A] = x[W2] = u2
-        tau0 = np.array([propeller(u1, sc.plant.a1, sc.plant.b1), propeller(u2, sc.plant.a2, sc.plant.b2)])
-    R = build_references(sc, t, (psi0, phi0))
-    rng = np.random.default_rng(seed)
-    noise = rng.normal(0.0, math.radians(sc.sensor.noise_std_deg), size=(n, 2)) if sc.sensor.noise_std_deg > 0 \
-        else np.zeros((n, 2))  # fmt: skip
-    res = 2.0 * math.pi / sc.sensor.counts_per_rev if sc.sensor.quantize else 0.0
-    cs = ctrl.init(np.array([psi0, phi0]), tau0)
+    pr = prepare(sc, CONTROLLER, seed)  # the same set-up as simulate()
+    ctrl, kp, x, R, noise, res, cs = pr.ctrl, pr.kp, pr.x0.copy(), pr.R, pr.noise, pr.res, pr.cs0.copy()
+    n = pr.t.size
     X = np.zeros((n, NX))
     Ts = sc.Ts
     for k in range(n):

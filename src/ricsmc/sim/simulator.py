@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +16,12 @@ from ..control.actuator import inverse_propeller, propeller
 from ..control.controllers import Controller, build_controller, open_loop_controller
 from ..control.reference import axis_reference
 from ..plant.ce150 import NX, PHI, PSI, W1, W1A, W2, W2A, XB, ZR
-from ..plant.params import CE150Params, kernel_params
+from ..plant.params import CE150Params, KernelParams, kernel_params
 from ..scenario import Scenario, perturb
 from .loop import DIVERGED, MAX_MOTOR, MAX_RATE, NONFINITE, closed_loop
 from .result import SimResult, SimulationError
 
-__all__ = ["simulate", "trim", "build_references", "make_controller"]
+__all__ = ["simulate", "prepare", "Prepared", "trim", "build_references", "make_controller"]
 
 
 def trim(p: CE150Params, psi_table: float, u3: float) -> tuple[float, float]:
@@ -78,15 +79,25 @@ def make_controller(sc: Scenario, name: str) -> Controller:
     return build_controller(name, sc.controller_config(name), sc.plant, sc.Ts)
 
 
-def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int | None = None,
-             raise_on_failure: bool = True) -> SimResult:  # fmt: skip
-    """Simulate scenario ``sc`` in closed loop with ``controller`` (name or object; default sc.controller).
+@dataclass(frozen=True)
+class Prepared:
+    """Everything a closed loop needs, built from a scenario (shared by :func:`simulate` and benchmarks)."""
 
-    The true plant is the scenario's nominal plant perturbed by ``sc.uncertainty``; the controller is
-    designed on the nominal one. Deterministic for a given seed. On divergence or non-finite values a
-    :class:`SimulationError` carrying the partial result is raised (or the result returned with
-    ``status`` set, when ``raise_on_failure`` is false).
-    """
+    ctrl: Controller
+    true_p: CE150Params
+    delta: dict[str, float]
+    kp: KernelParams
+    t: np.ndarray  # (N,) s
+    x0: np.ndarray  # (NX,) initial plant state
+    R: np.ndarray  # (N, 3, 3) references
+    noise: np.ndarray  # (N, 2) rad
+    res: float  # encoder resolution [rad], 0 = no quantisation
+    cs0: np.ndarray  # initial controller state
+    seed: int
+
+
+def prepare(sc: Scenario, controller: str | Controller | None = None, seed: int | None = None) -> Prepared:
+    """Build the true plant, initial state (trimmed or at rest), references, noise and controller state."""
     seed = sc.seed if seed is None else int(seed)
     ctrl = controller if isinstance(controller, Controller) else make_controller(sc, controller or sc.controller)
     if abs(ctrl.Ts - sc.Ts) > 1e-15:
@@ -114,6 +125,23 @@ def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int
         else np.zeros((n, 2))  # fmt: skip
     res = 2.0 * math.pi / sc.sensor.counts_per_rev if sc.sensor.quantize else 0.0
     cs = ctrl.init(np.array([psi0, phi0]), tau0)
+    return Prepared(ctrl, true_p, delta, kp, t, x, R, noise, res, cs, seed)
+
+
+def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int | None = None,
+             raise_on_failure: bool = True) -> SimResult:  # fmt: skip
+    """Simulate scenario ``sc`` in closed loop with ``controller`` (name or object; default sc.controller).
+
+    The true plant is the scenario's nominal plant perturbed by ``sc.uncertainty``; the controller is
+    designed on the nominal one. Deterministic for a given seed. On divergence or non-finite values a
+    :class:`SimulationError` carrying the partial result is raised (or the result returned with
+    ``status`` set, when ``raise_on_failure`` is false).
+    """
+    pr = prepare(sc, controller, seed)
+    ctrl, true_p, delta, kp, t, x, R, noise, res, cs, seed = (
+        pr.ctrl, pr.true_p, pr.delta, pr.kp, pr.t, pr.x0.copy(), pr.R, pr.noise, pr.res, pr.cs0.copy(), pr.seed,
+    )  # fmt: skip
+    n = t.size
     nd_rows = cs.shape[0] if ctrl.kind != "open-loop" else 2
     X = np.zeros((n, NX))
     Y = np.zeros((n, 2))
