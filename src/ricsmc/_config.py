@@ -44,7 +44,7 @@ def param(
         "choices": choices,
         "open_lo": open_lo,
     }
-    if isinstance(default, (list, dict, tuple)) and not isinstance(default, tuple):
+    if isinstance(default, (list, dict)):
         raise TypeError("mutable defaults are not allowed")
     if dataclasses.is_dataclass(default):
         return dataclasses.field(default_factory=lambda: default, metadata=meta)

@@ -48,7 +48,8 @@ def _lead_stage(x, z, tm, tc, ts):
 @njit(cache=True, inline="always")
 def torque_to_voltage(tau, p, s):
     """Voltage command [MU] for torque ``tau`` on one axis; updates lead and saturation state in ``s``."""
-    w = inverse_propeller(tau, p[PA], p[PB], p[SIGNED])
+    w_static = inverse_propeller(tau, p[PA], p[PB], p[SIGNED])
+    w = w_static
     n = int(p[N_LEAD])
     if n >= 1:
         w, s[LD1] = _lead_stage(w, s[LD1], p[T_M], p[T_C], p[TS])
@@ -57,6 +58,6 @@ def torque_to_voltage(tau, p, s):
     u = min(max(w, p[U_MIN]), p[U_MAX])
     s[SAT] = 1.0 if w > p[U_MAX] else (-1.0 if w < p[U_MIN] else 0.0)
     # torque that the saturated static command delivers (used by the DOB and for logging)
-    w_ss = min(max(inverse_propeller(tau, p[PA], p[PB], p[SIGNED]), p[U_MIN]), p[U_MAX])
+    w_ss = min(max(w_static, p[U_MIN]), p[U_MAX])
     s[TAU_APPLIED] = propeller(w_ss, p[PA], p[PB])
     return u

@@ -17,6 +17,8 @@ from ._layout import (
     AW,
     ETA1,
     ETA2,
+    F1,
+    G1,
     IE,
     KK,
     LAM,
@@ -92,7 +94,7 @@ class Controller:
         """Return (u (3,), new state); ``state`` is not modified."""
         s = np.array(state, dtype=np.float64, copy=True)
         u = np.zeros(3)
-        diag = np.zeros((max(2, s.shape[0]), ND))
+        diag = np.zeros((2, ND))
         self.kernel(self.params, s, float(t), np.asarray(y, float), np.asarray(r, float), u, diag)
         return u, s
 
@@ -146,10 +148,10 @@ def _make_init(cfg: ControllerConfig) -> Callable[[np.ndarray, np.ndarray, np.nd
                     # at e = de = 0, sigma = Lambda^2 int(e) must solve eta1 sigma + eta2 sw(sigma) = -tau0 (1-k)
                     s[i, IE] = _preload_sigma(-tau0[i] * (1.0 - p[KK]), p[ETA1], p[ETA2], p[PHI_BL]) / p[LAM] ** 2
                 else:  # DOB: start with d_hat = -tau0 (G tau = tau0, G q = q0)
-                    s[i, 8] = tau0[i]  # G1
-                    s[i, 6] = y0[i]  # F1
+                    s[i, G1] = tau0[i]
+                    s[i, F1] = y0[i]
             elif cfg.kind == "dob-smc":
-                s[i, 6] = y0[i]
+                s[i, F1] = y0[i]
         return s
 
     return init

@@ -83,6 +83,16 @@ def _save(fig: Any, path: str | Path) -> Path:
     return path
 
 
+def _finish_single(fig: Any, ax: Any, ylabel: str, title: str, path: str | Path) -> Path:
+    """Label, grid and legend of a one-axes time plot, then save it."""
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
 def _reference(ax: Any, results: Mapping[str, Any], i: int) -> None:
     """The reference of the longest run (all runs of one scenario share it)."""
     if not results:
@@ -102,12 +112,7 @@ def fig_angles(results: Mapping[str, Any], axis: str, path: str | Path, title: s
     for name, r in results.items():
         q = r.psi if i == 0 else r.phi
         _line(ax, name, r, r.t, np.degrees(q))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"{_AXIS_LABEL[i]} [deg]")
-    ax.set_title(title or f"{_AXIS_LABEL[i]} tracking")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    return _save(fig, path)
+    return _finish_single(fig, ax, f"{_AXIS_LABEL[i]} [deg]", title or f"{_AXIS_LABEL[i]} tracking", path)
 
 
 def fig_errors(results: Mapping[str, Any], axis: str, path: str | Path, title: str = "") -> Path:
@@ -117,12 +122,8 @@ def fig_errors(results: Mapping[str, Any], axis: str, path: str | Path, title: s
     for name, r in results.items():
         _line(ax, name, r, r.t, np.degrees(r.error()[:, i]))
     ax.axhline(0.0, color="k", lw=0.6)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"{_AXIS_LABEL[i]} error [deg]")
-    ax.set_title(title or f"{_AXIS_LABEL[i]} tracking error")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    return _save(fig, path)
+    label = f"{_AXIS_LABEL[i]} error [deg]"
+    return _finish_single(fig, ax, label, title or f"{_AXIS_LABEL[i]} tracking error", path)
 
 
 def fig_inputs(results: Mapping[str, Any], path: str | Path, title: str = "") -> Path:

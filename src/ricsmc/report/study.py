@@ -217,22 +217,29 @@ def evaluate_claims(
             _stabilised(results, rows, [(s, c) for s in scenarios for c in (ric, dob)]),
         )
         err = ("max_abs_error", "iae")
-        add(
-            f"[{cfg}] RIC-ISMC has lower max error and IAE than DOB-SMC on the elevation over the whole range (Fig. 8)",
-            _compare(rows, results, angles_from, ric, dob, "psi", err, "Fig. 8"),
+        tracking_claims = (
+            (
+                "lower max error and IAE than DOB-SMC on the elevation over the whole range",
+                angles_from,
+                "psi",
+                "Fig. 8",
+            ),
+            (
+                "has lower max error and IAE than DOB-SMC on the azimuth over the whole range",
+                angles_from,
+                "phi",
+                "Fig. 9",
+            ),
+            (
+                "keeps a smaller elevation error than DOB-SMC with the ballast disturbance",
+                errors_from,
+                "psi",
+                "Fig. 10",
+            ),
+            ("keeps a smaller azimuth error than DOB-SMC with the ballast disturbance", errors_from, "phi", "Fig. 11"),
         )
-        add(
-            f"[{cfg}] RIC-ISMC has lower max error and IAE than DOB-SMC on the azimuth over the whole range (Fig. 9)",
-            _compare(rows, results, angles_from, ric, dob, "phi", err, "Fig. 9"),
-        )
-        add(
-            f"[{cfg}] RIC-ISMC keeps a smaller elevation error than DOB-SMC with the ballast disturbance (Fig. 10)",
-            _compare(rows, results, errors_from, ric, dob, "psi", err, "Fig. 10"),
-        )
-        add(
-            f"[{cfg}] RIC-ISMC keeps a smaller azimuth error than DOB-SMC with the ballast disturbance (Fig. 11)",
-            _compare(rows, results, errors_from, ric, dob, "phi", err, "Fig. 11"),
-        )
+        for text, scenario, axis, fig in tracking_claims:
+            add(f"[{cfg}] RIC-ISMC {text} ({fig})", _compare(rows, results, scenario, ric, dob, axis, err, fig))
         v1 = _compare(rows, results, errors_from, ric, dob, "psi", ("control_tv",), "Fig. 12")
         v2 = _compare(rows, results, errors_from, ric, dob, "phi", ("control_tv",), "Fig. 12")
         verdicts = {v1[0], v2[0]}

@@ -138,19 +138,18 @@ def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int
     ``status`` set, when ``raise_on_failure`` is false).
     """
     pr = prepare(sc, controller, seed)
-    ctrl, true_p, delta, kp, t, x, R, noise, res, cs, seed = (
-        pr.ctrl, pr.true_p, pr.delta, pr.kp, pr.t, pr.x0.copy(), pr.R, pr.noise, pr.res, pr.cs0.copy(), pr.seed,
-    )  # fmt: skip
+    ctrl, t, R = pr.ctrl, pr.t, pr.R
+    x = pr.x0.copy()
     n = t.size
-    nd_rows = cs.shape[0] if ctrl.kind != "open-loop" else 2
     X = np.zeros((n, NX))
     Y = np.zeros((n, 2))
     U = np.zeros((n, 3))
-    D = np.zeros((n, max(2, nd_rows), ND))
+    D = np.zeros((n, 2, ND))  # every kernel writes (2, ND) diagnostics (open-loop: zeros)
     TQ = np.zeros((n, 10))
     STOP = np.zeros(n, dtype=np.int64)
     t0 = time.perf_counter()
-    done, status = closed_loop(ctrl.kernel, x, kp, ctrl.params, cs, R, noise, sc.Ts, sc.substeps, res,
+    cs = pr.cs0.copy()
+    done, status = closed_loop(ctrl.kernel, x, pr.kp, ctrl.params, cs, R, pr.noise, sc.Ts, sc.substeps, pr.res,
                                X, Y, U, D, TQ, STOP)  # fmt: skip
     wall = time.perf_counter() - t0
     events: list[tuple[float, str]] = []
@@ -160,8 +159,8 @@ def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int
     for k in contact[:50]:
         events.append((float(t[k]), "mechanical stop contact"))
     m = done
-    result = SimResult(t[:m], R[:m], Y[:m], X[:m], U[:m], D[:m], TQ[:m], STOP[:m], sc, ctrl.name, seed, true_p, delta,
-                       events=events, wall_time=wall)  # fmt: skip
+    result = SimResult(t[:m], R[:m], Y[:m], X[:m], U[:m], D[:m], TQ[:m], STOP[:m], sc, ctrl.name, pr.seed, pr.true_p,
+                       pr.delta, events=events, wall_time=wall)  # fmt: skip
     if status in (NONFINITE, DIVERGED):
         kind = (
             "non-finite state"
