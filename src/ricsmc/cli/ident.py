@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from .._config import ConfigError
@@ -83,7 +83,7 @@ def ident(
         columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
                    TimeElapsedColumn())  # fmt: skip
         with Progress(*columns, console=console, transient=False) as bar:
-            tasks: dict[str, int] = {}
+            tasks: dict[str, TaskID] = {}
 
             def hook(st: str, phase: str, gen: int, best: float, evals: int) -> None:
                 if st not in tasks:
@@ -101,15 +101,15 @@ def ident(
         md, page = write_report(res, report or out.with_name(out.stem + "_report"))
     except ConfigError as exc:
         raise _fail(str(exc)) from None
-    table = Table(title=f"identified parameters ({res.profile})")
+    ptable = Table(title=f"identified parameters ({res.profile})")
     for h in ("parameter", "prior", "identified", "95 % ±", "status"):
-        table.add_column(h)
+        ptable.add_column(h)
     for n in res.free:
         r = res.row(n)
         hw = r.get("rel_half95", float("inf"))
-        table.add_row(n, f"{r['prior']:.4g}", f"{r['value']:.4g}", f"{100 * hw:.2g} %" if hw < 1e9 else "∞",
+        ptable.add_row(n, f"{r['prior']:.4g}", f"{r['value']:.4g}", f"{100 * hw:.2g} %" if hw < 1e9 else "∞",
                       r.get("status", ""))  # fmt: skip
-    console.print(table)
+    console.print(ptable)
     held = [f for f in res.fits if f["role"] == "held out" and f["model"] == "identified"]
     for f in held:
         console.print(f"held out {escape(f['experiment'])} {f['channel']}: fit {f['fit']:.1f} %", highlight=False)

@@ -184,19 +184,19 @@ def steady_state(profile: str, rec: Any, u: np.ndarray, y: np.ndarray) -> np.nda
     prof = get_profile(profile)
     x = prof.rest(rec, float(y[0]), float(y[1]), float(u[2]) if prof.has_ballast else 0.0)
     if profile == "ce150":
-        from ..plants import ce150 as m
+        from ..plants import ce150 as mc
 
         u1 = min(max(u[0], rec.u1_min), rec.u1_max)
         u2 = min(max(u[1], rec.u2_min), rec.u2_max)
-        x[m.W1A] = x[m.W1] = x[m.ZR] = u1
-        x[m.W2A] = x[m.W2] = u2
+        x[mc.W1A] = x[mc.W1] = x[mc.ZR] = u1
+        x[mc.W2A] = x[mc.W2] = u2
     elif profile == "trms-33-220":
-        from ..plants import trms as m
+        from ..plants import trms as mt
 
         u1 = min(max(u[0], rec.u1_min), rec.u1_max)
         u2 = min(max(u[1], rec.u2_min), rec.u2_max)
-        x[m.TAU1] = x[m.ZR] = rec.k1 * u1 / rec.T10
-        x[m.TAU2] = rec.k2 * u2 / rec.T20
+        x[mt.TAU1] = x[mt.ZR] = rec.k1 * u1 / rec.T10
+        x[mt.TAU2] = rec.k2 * u2 / rec.T20
     else:  # pragma: no cover - a new profile needs its steady state here
         raise ConfigError(f"static experiments are not supported for profile {profile!r}")
     return x
@@ -248,14 +248,14 @@ def residuals(blocks: dict[str, Block], obj: Objective, z: np.ndarray) -> np.nda
             m = b.windows.shape[0]
             if m == 0:
                 continue
-            r = _static_residual(b, obj.torque_scale, rec, kp).reshape(m, 2)
-            parts.append((r * np.sqrt(w / (W * m))).reshape(-1))
+            rs = _static_residual(b, obj.torque_scale, rec, kp).reshape(m, 2)
+            parts.append((rs * np.sqrt(w / (W * m))).reshape(-1))
             continue
         Y = simulate_block(b, rec, obj.n_sub)
         e = (Y - b.Y) / b.scale
         e[~np.isfinite(e)] = PENALTY
         parts.append((e * np.sqrt(w / (W * b.Y.shape[0]))).reshape(-1))
-    r = np.concatenate(parts) if parts else np.zeros(1)
+    r: np.ndarray = np.concatenate(parts) if parts else np.zeros(1)
     r[~np.isfinite(r)] = PENALTY
     return r
 

@@ -125,7 +125,7 @@ def write_report(res: Any, out_dir: str | Path, figures: bool = True) -> tuple[P
               "Static experiments: RMS of the net torque at the settled windows / the axis' rotor torque at its "
               "limit.", ""]  # fmt: skip
     frows = []
-    by = {}
+    by: dict[tuple[str, str], dict[str, Any]] = {}
     for f in res.fits:
         by.setdefault((f["experiment"], f["channel"]), {})[f["model"]] = f
     for (e, ch), d in by.items():
