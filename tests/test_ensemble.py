@@ -25,7 +25,7 @@ from ricsmc.sim._ensemble_result import column_units
 from ricsmc.sim.simulator import simulate
 
 
-def _same_table(a: EnsembleResult, b: EnsembleResult, skip: tuple[str, ...] = ("wall_time",)) -> None:
+def _same_table(a: EnsembleResult, b: EnsembleResult, skip: tuple[str, ...] = ("wall_time", "loop_time")) -> None:
     """Assert bit-identical columns (floats compared as bytes, so NaN and -0.0 count too)."""
     assert list(a.columns) == list(b.columns)
     for name, x in a.columns.items():
@@ -71,7 +71,7 @@ def _rk4_gain(z: float) -> float:
 
 # ----------------------------------------------------------------------------------------- determinism
 def test_table_is_bit_identical_in_process_on_two_workers_and_on_dask(short_paper, dask_client):
-    """Oracle: determinism. The same seeds give the same table, bit for bit (all columns but wall_time),
+    """Oracle: determinism. The same seeds give the same table, bit for bit (all columns but the timings),
     run sequentially in this process, on 2 local processes in chunks of 2, and on a 2-worker Dask cluster in
     chunks of 1: a run depends on its seed only, never on where or next to what it ran."""
     seq = simulate_many(short_paper, "ric-ismc-retuned", seeds=5, workers=1)
@@ -167,7 +167,7 @@ def test_a_worker_crash_is_a_row_naming_its_seed():
     assert fail["seed"] == 2 and "seed 2" in fail["message"] and f"exit code {CRASH_EXIT_CODE}" in fail["message"]
     rows = np.repeat(~bad, 2)
     for name, col in hit.columns.items():
-        if name in ("wall_time", "status", "message"):
+        if name in ("wall_time", "loop_time", "status", "message"):
             continue
         if name.startswith("delta_") or name in ("run", "seed", "axis", "log"):
             assert list(col) == list(seq.columns[name]), name  # the crashed row keeps its draw

@@ -20,6 +20,9 @@ _MODULES: dict[str, str] = {
     "ric-ismc-aware": "ricsmc.laws.ric_ismc_aware",
     "dob-smc": "ricsmc.laws.dob_smc",
     "open-loop": "ricsmc.laws.open_loop",
+    "pid": "ricsmc.laws.pid",
+    "dob": "ricsmc.laws.dob",
+    "fuzzy": "ricsmc.laws.fuzzy",
 }
 
 _CACHE: dict[str, Law] = {}

@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["Comparison", "compare_paired", "fraction_true", "VERDICTS"]
+__all__ = ["Comparison", "compare_paired", "fraction_true", "median_interval", "VERDICTS"]
 
 VERDICTS = ("yes", "no", "tie", "inconclusive")
 
@@ -117,6 +117,26 @@ def compare_paired(
     else:
         verdict = "inconclusive"
     return Comparison(int(d.size), bad, float(np.median(a)), float(np.median(b)), med, lo, hi, margin, level, verdict)
+
+
+def median_interval(values: Sequence[float] | np.ndarray, *, level: float = 0.95, n_boot: int = 4000,
+                    seed: int = 0) -> tuple[float, float, float]:  # fmt: skip
+    """Median of the finite ``values`` and its percentile bootstrap interval at ``level`` (seeded, as
+    :func:`compare_paired`); (NaN, NaN, NaN) without a finite value, a degenerate interval for one."""
+    x = np.asarray(values, dtype=np.float64).ravel()
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan, math.nan
+    med = float(np.median(x))
+    if x.size == 1:
+        return med, med, med
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    rng = np.random.default_rng(seed)
+    boot = np.median(x[rng.integers(0, x.size, size=(n_boot, x.size))], axis=1)
+    alpha = (1.0 - level) / 2.0
+    lo, hi = (float(v) for v in np.quantile(boot, [alpha, 1.0 - alpha]))
+    return med, lo, hi
 
 
 def fraction_true(flags: Sequence[bool]) -> tuple[float, float, float]:

@@ -38,7 +38,7 @@ def column_units(params: Sequence[str]) -> dict[str, str]:
         "run": "", "seed": "", "axis": "", "status": "", "message": "",
         **{k: METRIC_UNITS[k] for k in METRIC_KEYS},
         **{f"delta_{p}": "1" for p in params},
-        "wall_time": "s", "log": "",
+        "wall_time": "s", "log": "", "loop_time": "s",
     }  # fmt: skip
 
 
@@ -219,4 +219,5 @@ def build_columns(records: Sequence[Any], params: Sequence[str]) -> dict[str, np
         cols[f"delta_{p}"] = np.repeat(delta[:, j], 2)
     cols["wall_time"] = twice([r.wall_time for r in recs], np.float64)
     cols["log"] = twice([r.log for r in recs], object)
+    cols["loop_time"] = twice([r.loop_time for r in recs], np.float64)
     return cols

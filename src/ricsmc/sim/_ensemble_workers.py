@@ -2,7 +2,8 @@
 
 Every backend calls :func:`run_chunk` on chunks of ``(run index, seed)`` pairs and hands back one
 :class:`RunRecord` per run, so the backends cannot drift apart: a run is ``prepare`` + ``execute`` of its
-seed wherever it executes, and the same seeds give bit-identical records (but for ``wall_time``).
+seed wherever it executes, and the same seeds give bit-identical records (but for ``wall_time`` and
+``loop_time``).
 
 Local pool: start method ``forkserver`` (``spawn`` where the platform has no forkserver). Plain ``fork``
 copies the caller's threads' locks in whatever state they are (a rich progress bar, a Dask client or the
@@ -24,6 +25,7 @@ picking a busy worker) leaves no trace in the table.
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import os
 import pickle
@@ -74,6 +76,7 @@ class RunRecord:
     delta: np.ndarray  # (len(params),)
     wall_time: float
     log: str = ""
+    loop_time: float = math.nan  # s, the compiled loop of ``execute`` alone (SimResult.wall_time)
 
 
 def draw_deltas(spec: Spec, seed: int) -> np.ndarray:
@@ -116,11 +119,32 @@ def run_one(spec: Spec, run: int, seed: int) -> RunRecord:
             log = str(write_log(res, log_path(spec, seed)))
         except OSError as exc:
             status, message = "error", f"log not written: {exc}" + (f"; {message}" if message else "")
-    return RunRecord(run, seed, status, message, metrics, delta, time.perf_counter() - t0, log)
+    return RunRecord(run, seed, status, message, metrics, delta, time.perf_counter() - t0, log, res.wall_time)
+
+
+_WARM: set[tuple[str, str]] = set()
+
+
+def _warm(spec: Spec) -> None:
+    """Load the run's kernels in this process once, before any timed run (``loop_time`` then measures the loop,
+    not the loading of the compiled kernels); a failure is left to the runs themselves to report."""
+    from ..laws import get_law
+
+    try:
+        key = (
+            spec.scenario.profile.kernel_module,
+            get_law(spec.scenario.controller_config(spec.controller).kind).module,
+        )
+        if key not in _WARM:
+            probe(spec)
+            _WARM.add(key)
+    except Exception:  # the run's own record says what is wrong
+        return
 
 
 def run_chunk(spec: Spec, pairs: Pairs) -> list[RunRecord]:
     """The records of one chunk, in order."""
+    _warm(spec)
     return [run_one(spec, run, seed) for run, seed in pairs]
 
 

@@ -1,0 +1,92 @@
+"""``ricsmc compare``: several controllers on one scenario over the same seeds (:mod:`ricsmc.report.compare`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from .._config import ConfigError
+from ._common import _fail, _num, app, console, parse_overrides
+from .mc import MAX_WORKERS, _int_option
+
+MAX_SEEDS = 100_000
+
+
+@app.command()
+def compare(
+    scenario: Annotated[str, typer.Argument(help="shipped scenario name or path of a TOML file")],
+    controllers: Annotated[
+        str | None,
+        typer.Option(
+            "--controllers",
+            "-c",
+            help="comma-separated controller names (default: every feedback "
+            "controller made for the scenario's profile)",
+        ),
+    ] = None,  # fmt: skip
+    seeds: Annotated[
+        str, typer.Option("--seeds", "-n", metavar="N", help=f"seeds per controller, 1..{MAX_SEEDS}")
+    ] = "8",
+    out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("out/compare"),
+    workers: Annotated[
+        str | None, typer.Option("--workers", "-w", metavar="W", help="local processes (default: every core)")
+    ] = None,
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the overlay runs and figures")] = False,
+    overrides: Annotated[
+        list[str] | None, typer.Option("--set", help="override KEY=VALUE, e.g. --set duration=60")
+    ] = None,
+) -> None:
+    """Run every named controller on SCENARIO over N paired seeds; write a ranked table, overlays and HTML."""
+    from ..report.compare import TIME_COLUMN
+    from ..report.compare import compare as run_compare
+    from ..scenario import load_scenario
+
+    n = _int_option("--seeds", seeds, 1, MAX_SEEDS)
+    w = None if workers is None else _int_option("--workers", workers, 1, MAX_WORKERS)
+    names = None
+    if controllers is not None:
+        names = [c.strip() for c in controllers.split(",") if c.strip()]
+        if not names:
+            raise _fail(f"--controllers must name at least one controller, got {controllers!r}")
+    try:
+        sc = load_scenario(scenario, parse_overrides(overrides))
+        columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        with Progress(*columns, console=console, transient=True) as bar:
+            tasks: dict[str, int] = {}
+
+            def progress(name: str, done: int, total: int) -> None:
+                if name not in tasks:
+                    tasks[name] = bar.add_task(f"{sc.name} / {name}", total=total)
+                bar.update(tasks[name], completed=done)
+
+            res = run_compare(sc, names, seeds=n, out_dir=out, workers=w, figures=not no_figures,
+                              progress=progress)  # fmt: skip
+    except ConfigError as exc:
+        raise _fail(str(exc)) from None
+    table = Table(title=f"{res.scenario.name}: {len(res.seeds)} seeds, uncertainty {res.scenario.uncertainty.mode} "
+                        "(medians over the finished runs)")  # fmt: skip
+    for head in ("rank", "controller", "total IAE [rad s]", "not finished", "IAE psi", "IAE phi", "hf psi [MU]",
+                 "hf phi [MU]", "loop [us/period]"):  # fmt: skip
+        table.add_column(head, justify="left" if head == "controller" else "right")
+    by = {(r["controller"], r["axis"]): r for r in res.rows}
+    for item in res.ranking:
+        c = item["controller"]
+        p, f = by[(c, "psi")], by[(c, "phi")]
+        table.add_row(
+            str(item["rank"]),
+            escape(c),
+            _num(item["score"]),
+            f"{item['n_unfinished']}/{item['n_runs']}",
+            _num(p["iae"]),
+            _num(f["iae"]),
+            _num(p["hf_rms"]),
+            _num(f["hf_rms"]),
+            _num(p[TIME_COLUMN]),
+        )
+    console.print(table)
+    console.print(f"table: {res.csv}\nreport: {res.html}", highlight=False, soft_wrap=True)

@@ -1,0 +1,337 @@
+"""``compare``: several controllers on one scenario over the same seeds, ranked with bootstrap intervals.
+
+Every controller runs the scenario once per seed with :func:`ricsmc.sim.ensemble.simulate_many` under the same
+seeds (paired runs: seed s draws the same plant from the uncertainty box, the same sensor noise, the same wind
+for every controller). Then, written into ``out_dir``::
+
+    compare.csv      one row per controller and axis, ranked: the median over the seeds of every metrics.csv
+                     metric, the loop's wall time per period, and their percentile bootstrap intervals
+    compare.html     the ranking in words, the table, the figures
+    compare_*.png    overlays of one seeded run (the first seed) per controller: angles and errors per axis, inputs
+
+**Ranking.** Per run the score is the total IAE, iae_psi + iae_phi [rad s]. Controllers are ranked by the
+number of runs that did not finish (fewer first), then by the median score. Each is compared with the first and
+with the next one by :func:`ricsmc.report.verdicts.compare_paired` on the paired scores (margin 5 % of the
+other's median): "yes" = lower by more than the margin, "no" = higher, "tie", or "inconclusive" (more seeds
+needed, or a pair with an unfinished run).
+
+**Timing.** ``loop_us_per_period`` is the wall time of the run's compiled loop (``SimResult.wall_time``, the
+ensemble's ``loop_time``) divided by the number of periods: plant integration, law, actuator stage and metrics
+together, on the machine and load of the run. It is a measurement, not a property of the law (the law alone:
+``benchmarks/bench_baselines.py``). It is the only part of the output that differs between repeated runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._config import ConfigError
+from ..laws import get_law
+from ..metrics import METRIC_COLUMNS
+from ..scenario import Scenario, load_scenario
+from ..sim._ensemble_result import METRIC_UNITS
+from ..sim.ensemble import EnsembleResult, simulate_many
+from .verdicts import Comparison, compare_paired, median_interval
+
+__all__ = ["compare", "CompareOutput", "default_controllers", "PRESETS_PROFILE", "TIME_COLUMN", "CSV_FILE",
+           "HTML_FILE"]  # fmt: skip
+
+#: the profile the presets of ``scenarios/controllers.toml`` are made for
+PRESETS_PROFILE = "ce150"
+TIME_COLUMN = "loop_us_per_period"
+CSV_FILE = "compare.csv"
+HTML_FILE = "compare.html"
+METRICS = METRIC_COLUMNS[3:]  # the metric columns of metrics.csv
+AXES = ("psi", "phi")
+MARGIN_REL = 0.05
+MAX_LOG_ROWS = 50_000  # rows kept per overlay run
+
+
+@dataclass
+class CompareOutput:
+    """What :func:`compare` ran and wrote."""
+
+    scenario: Scenario  # as run (uncertainty mode of the comparison)
+    controllers: list[str]  # ranked
+    seeds: np.ndarray
+    ensembles: dict[str, EnsembleResult]
+    rows: list[dict[str, Any]]  # the rows of compare.csv
+    ranking: list[dict[str, Any]]  # per controller: rank, score, failures, verdicts
+    figures: list[dict[str, str]]
+    csv: Path
+    html: Path
+
+
+def _presets() -> dict[str, Any]:
+    from ..scenario import scenario_from_dict
+
+    return dict(scenario_from_dict({}).controllers)
+
+
+def default_controllers(sc: Scenario) -> list[str]:
+    """The controllers of ``sc`` made for its profile, whose law is a feedback law.
+
+    On the presets' profile (CE 150) that is every controller of the scenario; on another profile only those
+    the scenario defines itself or changes ([controllers.NAME] tables, e.g. the TRMS presets of trms-hover).
+    """
+    presets = _presets() if sc.plant.profile != PRESETS_PROFILE else {}
+    out = []
+    for name, cfg in sc.controllers:
+        if not get_law(cfg.kind).feedback:
+            continue
+        if sc.plant.profile == PRESETS_PROFILE or presets.get(name) != cfg:
+            out.append(name)
+    return out
+
+
+def _score(ens: EnsembleResult) -> np.ndarray:
+    """(n_runs,) total IAE per run; NaN for a run that did not finish."""
+    s = ens.column("iae", "psi") + ens.column("iae", "phi")
+    return np.where(ens.finished, s, np.nan)
+
+
+def _verdict(a: np.ndarray, b: np.ndarray) -> Comparison:
+    return compare_paired(a, b, margin_rel=MARGIN_REL, seed=0)
+
+
+def _rows(sc: Scenario, ranked: list[str], ens: dict[str, EnsembleResult]) -> list[dict[str, Any]]:
+    rows = []
+    for rank, name in enumerate(ranked, 1):
+        e = ens[name]
+        ok = e.finished
+        per = 1e6 * e.columns["loop_time"][::2] / sc.n_periods  # us per period
+        t_med, t_lo, t_hi = median_interval(per[ok])
+        for axis in AXES:
+            row: dict[str, Any] = {"rank": rank, "scenario": sc.name, "controller": name, "axis": axis}
+            bounds: dict[str, float] = {}
+            for m in METRICS:
+                med, lo, hi = median_interval(e.column(m, axis)[ok])
+                row[m] = med
+                bounds[f"{m}_lo"], bounds[f"{m}_hi"] = lo, hi
+            row[TIME_COLUMN] = t_med
+            row.update(bounds)
+            row[f"{TIME_COLUMN}_lo"], row[f"{TIME_COLUMN}_hi"] = t_lo, t_hi
+            row["n_runs"], row["n_finished"] = e.n_runs, int(ok.sum())
+            row["n_degraded"] = int(np.sum(e.statuses == "degraded"))
+            rows.append(row)
+    return rows
+
+
+def _fmt(v: Any) -> str:
+    return repr(float(v)) if isinstance(v, (float, np.floating)) else str(v)
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
+    cols = list(rows[0]) if rows else ["rank", *METRIC_COLUMNS, TIME_COLUMN]
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_fmt(r[c]) for c in cols])
+    return path
+
+
+def _ranking(ranked: list[str], scores: dict[str, np.ndarray], ens: dict[str, EnsembleResult]) -> list[dict[str, Any]]:
+    out = []
+    best = ranked[0]
+    for k, name in enumerate(ranked):
+        med, lo, hi = median_interval(scores[name])
+        item: dict[str, Any] = {"rank": k + 1, "controller": name, "score": med, "score_lo": lo, "score_hi": hi,
+                                "n_runs": ens[name].n_runs, "n_unfinished": int(np.sum(~ens[name].finished)),
+                                "n_degraded": int(np.sum(ens[name].statuses == "degraded"))}  # fmt: skip
+        item["vs_first"] = _verdict(scores[best], scores[name]) if k > 0 else None
+        item["vs_next"] = _verdict(scores[name], scores[ranked[k + 1]]) if k + 1 < len(ranked) else None
+        out.append(item)
+    return out
+
+
+def _figures(sc: Scenario, ranked: list[str], seed: int, out: Path) -> list[dict[str, str]]:
+    from ..sim.simulator import simulate
+    from . import figures as F
+
+    every = max(1, math.ceil(sc.n_periods / MAX_LOG_ROWS))
+    runs = {name: simulate(sc, name, seed=seed, raise_on_failure=False, log_every=every) for name in ranked}
+    specs = (
+        ("compare_elevation.png", "Elevation", F.fig_angles, "psi"),
+        ("compare_azimuth.png", "Azimuth", F.fig_angles, "phi"),
+        ("compare_elevation_error.png", "Elevation tracking error", F.fig_errors, "psi"),
+        ("compare_azimuth_error.png", "Azimuth tracking error", F.fig_errors, "phi"),
+        ("compare_inputs.png", "Inputs", F.fig_inputs, None),
+    )
+    figs = []
+    for fname, what, fn, axis in specs:
+        title = f"{what}, {sc.name}, seed {seed}"
+        if axis is None:
+            fn(runs, out / fname, title)
+        else:
+            fn(runs, axis, out / fname, title)
+        figs.append({"file": fname, "title": title,
+                     "caption": f"{what} of one run per controller, the same seed {seed} (the same drawn plant, "
+                                f"noise and wind) for all; logged every {every} periods."})  # fmt: skip
+    return figs
+
+
+def _cell(v: Any, lo: Any = None, hi: Any = None, scale: float = 1.0) -> str:
+    def f(x: Any) -> str:
+        x = float(x) * scale
+        return "–" if math.isnan(x) else ("∞" if math.isinf(x) else f"{x:.4g}")
+
+    if lo is None:
+        return f(v)
+    return f"{f(v)}<br><small>[{f(lo)}, {f(hi)}]</small>"
+
+
+def _verdict_text(c: Comparison | None, a: str, b: str) -> str:
+    if c is None:
+        return "–"
+    if c.n == 0:
+        return "no pair of finished runs: inconclusive"
+    words = {"yes": f"{a} lower by more than the margin", "no": f"{a} higher by more than the margin",
+             "tie": "equal within the margin", "inconclusive": "not resolved by these seeds"}  # fmt: skip
+    extra = f"; {c.n_nonfinite} pairs with an unfinished run" if c.n_nonfinite else ""
+    return (f"{c.verdict}: {words[c.verdict]} (median difference {c.diff:+.3g} rad·s, 95 % interval "
+            f"[{c.lo:+.3g}, {c.hi:+.3g}], margin ±{c.margin:.3g}, n = {c.n}{extra})")  # fmt: skip
+
+
+def _summary(ranking: list[dict[str, Any]], n_seeds: int) -> list[str]:
+    """One honest sentence per controller: its rank, its score, and whether the order is resolved."""
+    lines = []
+    for item in ranking:
+        name = item["controller"]
+        s = (f"#{item['rank']} {name}: median total IAE {item['score']:.4g} rad·s "
+             f"[{item['score_lo']:.4g}, {item['score_hi']:.4g}] over {item['n_runs'] - item['n_unfinished']} "
+             f"finished runs of {item['n_runs']}")  # fmt: skip
+        if item["n_unfinished"]:
+            s += f" ({item['n_unfinished']} did not finish: ranked below every controller with fewer)"
+        if item["n_degraded"]:
+            s += f"; {item['n_degraded']} degraded"
+        nxt = item["vs_next"]
+        if nxt is not None:
+            following = ranking[item["rank"]]["controller"]
+            if nxt.verdict == "yes":
+                s += f". Lower than #{item['rank'] + 1} {following} by more than {100 * MARGIN_REL:g} %"
+            elif nxt.verdict == "tie":
+                s += f". Tied with #{item['rank'] + 1} {following} within {100 * MARGIN_REL:g} %"
+            else:
+                s += f". Its order against #{item['rank'] + 1} {following} is {nxt.verdict} on {n_seeds} seeds"
+        lines.append(s + ".")
+    return lines
+
+
+def _write_html(path: Path, sc: Scenario, out: CompareOutput, notes: list[str]) -> Path:
+    from .html import _CSS
+
+    p = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
+         f"<title>compare: {html.escape(sc.name)}</title><style>{_CSS}</style></head><body>",
+         f"<h1>Controller comparison on {html.escape(sc.name)}</h1>"]  # fmt: skip
+    p.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    p.append("<h2>Ranking</h2><ol>" + "".join(f"<li>{html.escape(s)}</li>" for s in _summary(out.ranking,
+             len(out.seeds))) + "</ol>")  # fmt: skip
+    p.append("<table><tr><th>rank</th><th>controller</th><th>median total IAE [rad·s]</th><th>runs not finished"
+             "</th><th>vs #1 (is #1 lower?)</th><th>vs next (is it lower than the next?)</th></tr>")  # fmt: skip
+    first = out.ranking[0]["controller"]
+    for item in out.ranking:
+        nxt = out.ranking[item["rank"]]["controller"] if item["rank"] < len(out.ranking) else ""
+        p.append(f'<tr><td>{item["rank"]}</td><td class="text">{html.escape(item["controller"])}</td>'
+                 f'<td>{_cell(item["score"], item["score_lo"], item["score_hi"])}</td>'
+                 f'<td>{item["n_unfinished"]} of {item["n_runs"]}</td>'
+                 f'<td class="text">{html.escape(_verdict_text(item["vs_first"], first, item["controller"]))}</td>'
+                 f'<td class="text">{html.escape(_verdict_text(item["vs_next"], item["controller"], nxt))}</td>'
+                 "</tr>")  # fmt: skip
+    p.append("</table>")
+    p.append("<h2>Metrics</h2><p>Medians over the finished runs, with their 95 % percentile bootstrap intervals. "
+             "Errors in deg (the CSV keeps SI units: rad), IAE in rad·s, overshoot in %, control_tv in MU/s, "
+             f"hf_rms in MU. {TIME_COLUMN}: wall time of the compiled loop per period in µs (plant, law, "
+             "actuator and metrics; measured on this machine under its load).</p>")  # fmt: skip
+    deg = {"rms_error", "max_abs_error", "ss_error"}
+    head = ["rank", "controller", "axis", *METRICS, TIME_COLUMN]
+    p.append("<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>")
+    for r in out.rows:
+        cells = [str(r["rank"]), html.escape(r["controller"]), r["axis"]]
+        for m in (*METRICS, TIME_COLUMN):
+            scale = 180.0 / math.pi if m in deg else 1.0
+            cells.append(_cell(r[m], r[f"{m}_lo"], r[f"{m}_hi"], scale))
+        p.append("<tr>" + "".join(f'<td{" class=text" if j < 3 else ""}>{c}</td>' for j, c in enumerate(cells))
+                 + "</tr>")  # fmt: skip
+    p.append("</table><h2>Figures</h2>")
+    for f in out.figures:
+        p.append(f"<h3>{html.escape(f['title'])}</h3><p>{html.escape(f['caption'])}</p>"
+                 f'<img src="{html.escape(f["file"])}" alt="{html.escape(f["file"])}">')  # fmt: skip
+    p.append("</body></html>")
+    path.write_text("\n".join(p), encoding="utf-8")
+    return path
+
+
+def compare(
+    scenario: Scenario | str | Path,
+    controllers: Sequence[str] | None = None,
+    *,
+    seeds: int | Sequence[int] = 8,
+    out_dir: str | Path = "out/compare",
+    workers: int | None = None,
+    figures: bool = True,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> CompareOutput:
+    """Run ``controllers`` (default :func:`default_controllers`) on ``scenario`` over ``seeds`` and write the
+    ranked table, the overlay figures and ``compare.html`` into ``out_dir`` (module docstring).
+
+    The uncertainty is drawn at random per seed ("random" mode at the scenario's level). The same seeds give
+    the same tables, figures and HTML but for the timing column. ``progress(controller, done, total)`` is
+    called after each finished chunk of runs.
+    """
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    if not isinstance(sc, Scenario):
+        raise ConfigError(f"scenario must be a Scenario, a shipped name or a TOML path, got {type(sc).__name__}")
+    names = list(controllers) if controllers is not None else default_controllers(sc)
+    if not names:
+        raise ConfigError(f"controllers: scenario {sc.name!r} has no feedback controller for profile "
+                          f"{sc.plant.profile!r}; name some with --controllers")  # fmt: skip
+    if len(set(names)) != len(names):
+        raise ConfigError(f"controllers must not repeat a name, got {', '.join(names)}")
+    for n in names:
+        cfg = sc.controller_config(n)  # unknown names raise, listing the available ones
+        if not get_law(cfg.kind).feedback:
+            raise ConfigError(f"controllers: {n!r} is an input schedule ({cfg.kind}), not a feedback controller")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ens: dict[str, EnsembleResult] = {}
+    for n in names:
+        cb = None if progress is None else (lambda done, total, n=n: progress(n, done, total))
+        ens[n] = simulate_many(sc, n, seeds=seeds, workers=workers, uncertainty="random", progress=cb)
+    run_sc = ens[names[0]].scenario
+    seed_list = ens[names[0]].seeds
+    scores = {n: _score(e) for n, e in ens.items()}
+    ranked = sorted(names, key=lambda n: (int(np.sum(~ens[n].finished)), _median_or_inf(scores[n]), names.index(n)))
+    rows = _rows(run_sc, ranked, ens)
+    ranking = _ranking(ranked, scores, ens)
+    figs = _figures(run_sc, ranked, int(seed_list[0]), out) if figures else []
+    csv_path = _write_csv(out / CSV_FILE, rows)
+    res = CompareOutput(run_sc, ranked, seed_list, ens, rows, ranking, figs, csv_path, out / HTML_FILE)
+    unc = run_sc.uncertainty
+    notes = [
+        f"{len(seed_list)} seeds ({int(seed_list[0])} … {int(seed_list[-1])}), the same for every controller; "
+        f"uncertainty {unc.mode} within ±{100 * unc.level:g} % on {', '.join(unc.parameters)}.",
+        f"Score: total IAE = iae_psi + iae_phi per run; controllers with unfinished runs rank below; verdicts are "
+        f"paired over seeds ({100 * MARGIN_REL:g} % margin, ricsmc.report.verdicts).",
+        f"{TIME_COLUMN}: loop wall time per period (plant + law + actuator + metrics), measured; "
+        f"{time.perf_counter() - t0:.0f} s for the whole comparison.",
+        f"Units as in metrics.csv ({', '.join(f'{k} [{METRIC_UNITS[k]}]' for k in ('iae', 'max_abs_error'))}, …).",
+    ]
+    _write_html(res.html, run_sc, res, notes)
+    return res
+
+
+def _median_or_inf(x: np.ndarray) -> float:
+    """Median of the finite values; inf without one (ranked last)."""
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if x.size else math.inf
