@@ -70,9 +70,10 @@ def compare(
         raise _fail(str(exc)) from None
     table = Table(title=f"{res.scenario.name}: {len(res.seeds)} seeds, uncertainty {res.scenario.uncertainty.mode} "
                         "(medians over the finished runs)")  # fmt: skip
-    for head in ("rank", "controller", "total IAE [rad s]", "not finished", "IAE psi", "IAE phi", "hf psi [MU]",
-                 "hf phi [MU]", "loop [us/period]"):  # fmt: skip
-        table.add_column(head, justify="left" if head == "controller" else "right")
+    table.add_column("#", justify="right")
+    table.add_column("controller", no_wrap=True)
+    for head in ("IAE total [rad s]", "unfinished", "IAE psi", "IAE phi", "hf psi [MU]", "hf phi [MU]", "loop [us/Ts]"):
+        table.add_column(head, justify="right")
     by = {(r["controller"], r["axis"]): r for r in res.rows}
     for item in res.ranking:
         c = item["controller"]

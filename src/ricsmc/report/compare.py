@@ -216,13 +216,18 @@ def _summary(ranking: list[dict[str, Any]], n_seeds: int) -> list[str]:
             s += f"; {item['n_degraded']} degraded"
         nxt = item["vs_next"]
         if nxt is not None:
-            following = ranking[item["rank"]]["controller"]
+            k, following = item["rank"] + 1, ranking[item["rank"]]["controller"]
+            pct = f"{100 * MARGIN_REL:g} %"
             if nxt.verdict == "yes":
-                s += f". Lower than #{item['rank'] + 1} {following} by more than {100 * MARGIN_REL:g} %"
+                s += f". Lower than #{k} {following} by more than {pct}, seed by seed"
             elif nxt.verdict == "tie":
-                s += f". Tied with #{item['rank'] + 1} {following} within {100 * MARGIN_REL:g} %"
+                s += f". Tied with #{k} {following} within {pct}"
+            elif nxt.verdict == "no":
+                s += (f". Above #{k} {following} by its median only: seed by seed it is higher by more than {pct} "
+                      f"(median paired difference {nxt.diff:+.3g} rad·s), so this order is not supported")  # fmt: skip
             else:
-                s += f". Its order against #{item['rank'] + 1} {following} is {nxt.verdict} on {n_seeds} seeds"
+                s += (f". Its order against #{k} {following} is not resolved by {n_seeds} seeds (paired interval "
+                      f"[{nxt.lo:+.3g}, {nxt.hi:+.3g}] rad·s against a margin of ±{nxt.margin:.3g})")  # fmt: skip
         lines.append(s + ".")
     return lines
 
