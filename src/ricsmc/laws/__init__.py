@@ -20,6 +20,9 @@ _MODULES: dict[str, str] = {
     "ric-ismc-aware": "ricsmc.laws.ric_ismc_aware",
     "dob-smc": "ricsmc.laws.dob_smc",
     "open-loop": "ricsmc.laws.open_loop",
+    "lqg": "ricsmc.laws.lqg",
+    "plq": "ricsmc.laws.plq",
+    "mpc": "ricsmc.laws.mpc",
 }
 
 _CACHE: dict[str, Law] = {}

@@ -189,7 +189,7 @@ def actuate_advance_py(x, kp, xmax, ap, ast, cmd, u, fb, dt, t, ts, n_sub, k, in
         return -1
     actuator_step(ap, ast, cmd, u, fb)
     work = np.zeros((5, x.shape[0]))
-    hit = advance(x, u, kp, dt, t, ts, n_sub, work)
+    hit = advance(x, u, kp, dt, 0, t, ts, n_sub, work)
     if check_state(x, xmax, k, info) != OK:
         return -1
     return hit
