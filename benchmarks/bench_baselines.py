@@ -70,8 +70,9 @@ def bench_step(sc: ricsmc.Scenario, name: str) -> dict:
     _, Y, R, FB = _recorded_inputs(sc, name)
     ctrl = make_controller(sc, name)
     law, P = ctrl.law, ctrl.design.params
-    S = ctrl.init()
     cmd, diag = np.zeros(3), np.zeros((2, ND))
+    law.step(P, ctrl.init(), 0.0, Y[0], R[0], FB[0], cmd, diag)  # warm-up: compiles a numba step
+    S = ctrl.init()
     times = np.empty(Y.shape[0], dtype=np.int64)
     for k in range(Y.shape[0]):
         t0 = time.perf_counter_ns()
@@ -108,7 +109,9 @@ def bench_mpc_solves(sc: ricsmc.Scenario) -> dict:
     t = np.array(times, dtype=np.float64) / 1e6
     period_ms = ctrl.config.period_multiple * sc.Ts * 1e3
     it = np.array(iters)
+    slowest = np.argsort(t)[-5:][::-1]
     return {
+        "slowest_ms_iterations": [(float(t[k]), int(it[k])) for k in slowest],
         "solves": int(t.size), "mpc_period_ms": period_ms, "median_ms": float(np.median(t)),
         "p90_ms": float(np.percentile(t, 90)), "p99_ms": float(np.percentile(t, 99)), "max_ms": float(t.max()),
         "fraction_over_half_period": float(np.mean(t > 0.5 * period_ms)),

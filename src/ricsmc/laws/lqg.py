@@ -47,7 +47,7 @@ from numba import njit
 
 from .._config import ConfigError, param
 from ..actuator import ActuatorDesign
-from ._linear import PlantModel, bryson, lerp, schedule_models, segment, zoh, zoh_noise
+from ._linear import PlantModel, bryson, schedule_models, segment, zoh, zoh_noise
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable
 
 __all__ = ["LqgConfig", "design", "step", "LAW", "lqr_gain", "kalman_gain", "LqgPoint", "design_point"]
@@ -181,56 +181,58 @@ def points(cfg: LqgConfig, model: DesignModel, ts: float, path: str = "controlle
 
 @njit
 def step(P, S, t, y, r, fb, cmd, diag):
-    """Step contract of :mod:`ricsmc.laws._spec`: voltages of both axes into ``cmd``."""
+    """Step contract of :mod:`ricsmc.laws._spec`: voltages of both axes into ``cmd``.
+
+    Every scheduled quantity is (1 - a) T[j] + a T[j + 1]; products with it are formed from the two tables
+    directly (linear in T: the same numbers as interpolating the matrices first, without copying them).
+    """
     grid, K, KZ, AE, BE, LK, X0, U0, Y0, CM, MISC = P
     ts = MISC[M_TS]
     n = int(MISC[M_NX])
     ne = n + 2
-    ng = grid.shape[0]
     j, a = segment(grid, r[0, 0])
-    ae = lerp(AE, j, a, ng)
-    be = lerp(BE, j, a, ng)
-    lk = lerp(LK, j, a, ng)
-    kx = lerp(K, j, a, ng)
-    kz = lerp(KZ, j, a, ng)
-    x0 = lerp(X0, j, a, ng)
-    u0 = lerp(U0, j, a, ng)
-    y0 = lerp(Y0, j, a, ng)
-    # predict from the last estimate with the voltages the actuator applied
+    j1 = min(j + 1, grid.shape[0] - 1)
+    b = 1.0 - a
+    du0 = fb[0, 2] - (b * U0[j, 0] + a * U0[j1, 0])
+    du1 = fb[1, 2] - (b * U0[j, 1] + a * U0[j1, 1])
+    # predict from the last estimate with the voltages the actuator applied (deviations from the trim)
     dx = np.empty(ne)
     for i in range(ne):
-        dx[i] = S[i] - (x0[i] if i < n else 0.0)
+        dx[i] = S[i] - ((b * X0[j, i] + a * X0[j1, i]) if i < n else 0.0)
     xp = np.empty(ne)
     for i in range(ne):
-        acc = be[i, 0] * (fb[0, 2] - u0[0]) + be[i, 1] * (fb[1, 2] - u0[1])
+        acc0 = BE[j, i, 0] * du0 + BE[j, i, 1] * du1
+        acc1 = BE[j1, i, 0] * du0 + BE[j1, i, 1] * du1
         for m in range(ne):
-            acc += ae[i, m] * dx[m]
-        xp[i] = acc
-    innov = np.empty(2)
-    for o in range(2):
-        acc = y[o] - y0[o]
-        for m in range(n):
-            acc -= CM[o, m] * xp[m]
-        innov[o] = acc
+            acc0 += AE[j, i, m] * dx[m]
+            acc1 += AE[j1, i, m] * dx[m]
+        xp[i] = b * acc0 + a * acc1
+    innov0 = y[0] - (b * Y0[j, 0] + a * Y0[j1, 0])
+    innov1 = y[1] - (b * Y0[j, 1] + a * Y0[j1, 1])
+    for m in range(n):
+        innov0 -= CM[0, m] * xp[m]
+        innov1 -= CM[1, m] * xp[m]
     for i in range(ne):  # xp holds deviations; the estimate is stored absolute (kernel frame)
-        xp[i] += lk[i, 0] * innov[0] + lk[i, 1] * innov[1]
-        S[i] = xp[i] + (x0[i] if i < n else 0.0)
+        xp[i] += (b * LK[j, i, 0] + a * LK[j1, i, 0]) * innov0 + (b * LK[j, i, 1] + a * LK[j1, i, 1]) * innov1
+        S[i] = xp[i] + ((b * X0[j, i] + a * X0[j1, i]) if i < n else 0.0)
     # deviation from the reference state: angles and rates from the reference, the rest at the trim
     ipsi, idpsi, iphi, idphi = int(MISC[M_IPSI]), int(MISC[M_IDPSI]), int(MISC[M_IPHI]), int(MISC[M_IDPHI])
-    err = xp[:n].copy()
-    err[ipsi] -= r[0, 0] - y0[0]
-    err[iphi] -= r[1, 0] - y0[1]
-    err[idpsi] -= r[0, 1]
-    err[idphi] -= r[1, 1]
+    xp[ipsi] -= r[0, 0] - (b * Y0[j, 0] + a * Y0[j1, 0])
+    xp[iphi] -= r[1, 0] - (b * Y0[j, 1] + a * Y0[j1, 1])
+    xp[idpsi] -= r[0, 1]
+    xp[idphi] -= r[1, 1]
     e0, e1 = y[0] - r[0, 0], y[1] - r[1, 0]
     for i in range(2):
-        acc = u0[i] + S[ne + i]
+        acc0 = 0.0
+        acc1 = 0.0
         for m in range(n):
-            acc -= kx[i, m] * err[m]
-        cmd[i] = acc
-        dw = -ts * (kz[i, 0] * e0 + kz[i, 1] * e1)
+            acc0 += K[j, i, m] * xp[m]
+            acc1 += K[j1, i, m] * xp[m]
+        u = b * U0[j, i] + a * U0[j1, i] + S[ne + i] - (b * acc0 + a * acc1)
+        cmd[i] = u
+        dw = -ts * ((b * KZ[j, i, 0] + a * KZ[j1, i, 0]) * e0 + (b * KZ[j, i, 1] + a * KZ[j1, i, 1]) * e1)
         lo, hi = MISC[M_UMIN + i], MISC[M_UMAX + i]
-        frozen = MISC[M_AW] > 0.5 and ((acc >= hi and dw > 0.0) or (acc <= lo and dw < 0.0))
+        frozen = MISC[M_AW] > 0.5 and ((u >= hi and dw > 0.0) or (u <= lo and dw < 0.0))
         if not frozen:
             S[ne + i] += dw
     diag[0, D_SIGMA] = e0
