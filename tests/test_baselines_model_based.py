@@ -260,6 +260,70 @@ def test_reference_rates_enter_through_the_rate_gains(kind):
         np.testing.assert_allclose(out[1] - out[0], 0.1 * col, rtol=1e-9, atol=1e-12)
 
 
+def _lerp_tables(tables, grid, s):
+    j = int(np.searchsorted(grid, s) - 1)
+    a = (s - grid[j]) / (grid[j + 1] - grid[j])
+    return [(1 - a) * t[j] + a * t[j + 1] for t in tables]
+
+
+def test_lqg_schedule_is_the_documented_formula_with_interpolated_tables():
+    """Oracle: second implementation. Between two design elevations (reference at 13 deg, grid 0 / 20 deg) the
+    compiled step gives the command of the module docstring evaluated in numpy with every table interpolated
+    linearly first: prediction, correction, u = u0 - Kx (x_hat - x0 - xi_ref) + w, w update (1e-12). The
+    conditional integration is off here (a saturated command would freeze w; its own test is above)."""
+    cfg = lqg.LqgConfig(schedule_deg=(0.0, 20.0), anti_windup=False)
+    model = _model(CE150Params(), math.radians(5.0))
+    design = lqg.design(cfg, model, TS)
+    grid, K, KZ, AE, BE, LK, X0, U0, Y0, CM, misc = design.params
+    rng = np.random.default_rng(3)
+    S = np.array(design.state0) + 1e-3 * rng.standard_normal(np.size(design.state0))
+    y, fb = np.array([0.21, -0.05]), np.zeros((2, 3))
+    fb[:, 2] = [0.5, 0.02]
+    r = np.array([[math.radians(13.0), 0.05, 0.0], [-0.04, 0.02, 0.0], [0.0, 0.0, 0.0]])
+    kx, kz, ae, be, lk, x0, u0, y0 = _lerp_tables((K, KZ, AE, BE, LK, X0, U0, Y0), grid, r[0, 0])
+    n = x0.size
+    x0e = np.concatenate([x0, np.zeros(2)])
+    pred = ae @ (S[: n + 2] - x0e) + be @ (fb[:, 2] - u0)
+    est = pred + lk @ (y - y0 - CM @ pred[:n])
+    ref = np.zeros(n)
+    pm = lqg.points(cfg, model, TS)[0].model
+    ref[pm.index("psi")], ref[pm.index("phi")] = r[0, 0] - y0[0], r[1, 0] - y0[1]
+    ref[pm.index("dpsi")], ref[pm.index("dphi")] = r[0, 1], r[1, 1]
+    u = u0 - kx @ (est[:n] - ref) + S[n + 2 :]
+    w = S[n + 2 :] - TS * kz @ (y - r[:2, 0])
+    cmd, diag = np.zeros(3), np.zeros((2, ND))
+    lqg.step(design.params, S, 0.0, y, r, fb, cmd, diag)
+    np.testing.assert_allclose(cmd[:2], u, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(S[: n + 2], est + x0e, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(S[n + 2 :], w, rtol=0.0, atol=1e-15)
+    assert not np.allclose(K[0], K[1], rtol=0.05)  # the two design points differ
+
+
+def test_plq_schedule_is_the_documented_formula_with_interpolated_gain():
+    """Oracle: second implementation. Between two design elevations (reference at 13 deg, grid 0 / 20 deg) the
+    compiled step gives u = u0 - F_p (y - q_ref, v_f - dq_ref) + w with F and u0 interpolated linearly, v_f the
+    filter output of this period (1e-12)."""
+    cfg = plq.PlqConfig(schedule_deg=(0.0, 20.0))
+    model = _model(CE150Params(), math.radians(5.0))
+    design = plq.design(cfg, model, TS)
+    grid, FG, U0, misc = design.params
+    S = np.array(design.state0)
+    S[plq.F2 : plq.F2 + 2] = [0.03, -0.02]
+    y = np.array([0.21, -0.05])
+    r = np.array([[math.radians(13.0), 0.05, 0.0], [-0.04, 0.02, 0.0], [0.0, 0.0, 0.0]])
+    f, u0 = _lerp_tables((FG, U0), grid, r[0, 0])
+    from ricsmc.control.estimator import velocity_filter_update
+
+    v = [velocity_filter_update(S[plq.F1 + i], S[plq.F2 + i], y[i], cfg.velocity_cutoff[i], cfg.velocity_damping,
+                                TS)[1] for i in range(2)]  # fmt: skip
+    o = np.array([y[0] - r[0, 0], y[1] - r[1, 0], v[0] - r[0, 1], v[1] - r[1, 1]])
+    u = u0 - f[:, :4] @ o + S[plq.W : plq.W + 2]
+    cmd, diag = np.zeros(3), np.zeros((2, ND))
+    plq.step(design.params, S, 0.0, y, r, np.zeros((2, 3)), cmd, diag)
+    np.testing.assert_allclose(cmd[:2], u, rtol=0.0, atol=1e-12)
+    assert not np.allclose(FG[0], FG[1], rtol=0.05)
+
+
 # --------------------------------------------------------------------------------------------------------------
 # PLQ
 # --------------------------------------------------------------------------------------------------------------
