@@ -23,6 +23,9 @@ _MODULES: dict[str, str] = {
     "pid": "ricsmc.laws.pid",
     "dob": "ricsmc.laws.dob",
     "fuzzy": "ricsmc.laws.fuzzy",
+    "lqg": "ricsmc.laws.lqg",
+    "plq": "ricsmc.laws.plq",
+    "mpc": "ricsmc.laws.mpc",
 }
 
 _CACHE: dict[str, Law] = {}
