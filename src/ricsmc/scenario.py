@@ -28,6 +28,7 @@ from .laws import get_law
 from .laws.open_loop import OpenLoopConfig
 from .plants import get_profile
 from .plants.ce150 import CE150Params
+from .rt.config import RealtimeConfig
 from .status import StatusConfig
 
 __all__ = [
@@ -97,6 +98,7 @@ class Scenario:
     initial: InitialConfig = param(InitialConfig())
     openloop: OpenLoopConfig = param(OpenLoopConfig())
     status: StatusConfig = param(StatusConfig())
+    realtime: RealtimeConfig = param(RealtimeConfig())
     controllers: tuple[tuple[str, Any], ...] = dataclasses.field(default=(), compare=True)
 
     def check(self, path: str) -> None:

@@ -128,6 +128,7 @@ def log_metadata(result: Any, every: int = 1) -> dict[str, Any]:
         "step_metrics": [{k: _json_float(v) for k, v in r.items()} for r in getattr(result, "step_metrics", [])],
         "inputs": embedded_inputs(scenario),
         "incomplete": False,
+        **dict(getattr(result, "extra_metadata", None) or {}),  # e.g. the real-time loop's "realtime" summary
     }
 
 

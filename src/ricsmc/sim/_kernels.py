@@ -267,3 +267,26 @@ def wind_stage_table(k0, m, ts, n_sub, wp, out):
 def law_step_py(P, S, t, y, r, fb, cmd, diag):
     """The bound law's step, compiled in this module (for replay of compiled laws from Python)."""
     law_step(P, S, t, y, r, fb, cmd, diag)
+
+
+@njit(cache=CACHE)
+def metrics_y_py(M, k, t, q, R, u, diag, hit):
+    """Fold one period into the metrics from measured angles ``q`` (2,) (a rig, whose state is not known)."""
+    metrics_update(M, k, t, q, R, u, diag)
+    metrics_stop(M, k, hit)
+
+
+@njit(cache=CACHE)
+def rt_log_py(row, x, y, u, diag, r, LX, LY, LU, LD, LR):
+    """Copy one period into row ``row`` of the real-time loop's log ring (one call instead of five)."""
+    for i in range(x.shape[0]):
+        LX[row, i] = x[i]
+    LY[row, 0] = y[0]
+    LY[row, 1] = y[1]
+    for i in range(3):
+        LU[row, i] = u[i]
+        for c in range(3):
+            LR[row, i, c] = r[i, c]
+    for a in range(diag.shape[0]):
+        for c in range(diag.shape[1]):
+            LD[row, a, c] = diag[a, c]

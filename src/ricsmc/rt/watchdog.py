@@ -1,0 +1,192 @@
+"""The watchdog: a separate process that drives the outputs safe when the loop stops completing periods.
+
+The loop and the watchdog share a small heartbeat file (``/dev/shm``, eight int64: state, time of the last
+completed period, periods completed, time of the trip, watchdog pid, timeout, loop pid, safe writes). Every
+period the loop writes the time it completed it. The watchdog polls; when no period completed for
+``timeout`` (``realtime.watchdog_periods`` sample times), when the loop asks it to (``TRIP_NOW``: the safe
+stop itself failed), or when the loop's process is gone (``kill -9``), it applies the backend's safe action on
+its own: for an MF624 it has the card's registers mapped and writes 0 V to the wired DACs and clears DACEN;
+for the UDP twin it sends SAFE datagrams. It then keeps the outputs safe until the loop ends.
+
+Standard library only and runnable as a script (``python .../watchdog.py``), so it starts in tens of
+milliseconds and never waits on the loop's interpreter lock. With SCHED_FIFO available it runs one priority
+above the loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import mmap
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+try:
+    from . import mf624_map, protocol
+except ImportError:  # run as a script: this folder is sys.path[0]
+    import mf624_map  # type: ignore[no-redef]
+    import protocol  # type: ignore[no-redef]
+
+__all__ = ["Heartbeat", "start_watchdog", "STARTING", "ARMED", "DONE", "TRIPPED", "TRIP_NOW"]
+
+STARTING, ARMED, DONE, TRIPPED, TRIP_NOW = 0, 1, 2, 3, 4
+STATE, LAST, COUNT, TRIP_T, WD_PID, TIMEOUT, LOOP_PID, SAFE_WRITES = range(8)
+_SIZE = 64
+
+
+class Heartbeat:
+    """The shared heartbeat (created by the loop, opened by the watchdog)."""
+
+    def __init__(self, path: str | Path, create: bool = False):
+        self.path = Path(path)
+        if create:
+            self.path.write_bytes(b"\0" * _SIZE)
+        self._fh = open(self.path, "r+b")  # noqa: SIM115 (closed by close())
+        self._mm = mmap.mmap(self._fh.fileno(), _SIZE)
+        self.a = (ctypes.c_int64 * 8).from_buffer(self._mm)
+
+    def beat(self, now_ns: int, k: int) -> None:
+        """Period ``k`` completed at ``now_ns``."""
+        a = self.a
+        a[LAST] = now_ns
+        a[COUNT] = k
+
+    @property
+    def state(self) -> int:
+        return int(self.a[STATE])
+
+    def close(self, unlink: bool = False) -> None:
+        del self.a
+        try:
+            self._mm.close()
+        except BufferError:
+            pass
+        self._fh.close()
+        if unlink:
+            self.path.unlink(missing_ok=True)
+
+
+class _Action:
+    """The safe action of a backend, prepared at start so that a trip is a few stores or datagrams."""
+
+    def __init__(self, spec: dict[str, Any]):
+        self.kind = spec.get("kind", "none")
+        self.spec = spec
+        if self.kind == "mf624":
+            self.maps = mf624_map.UioMaps(spec["device"], spec["sysfs_root"])
+            self.gpioc = self.maps.reg(0, mf624_map.GPIOC, 4)
+            self.das = [self.maps.reg(1, mf624_map.DA[ch], 2) for ch in spec["dac"]]
+            self.dout = self.maps.reg(1, mf624_map.DOUT, 2)
+        elif self.kind == "udp":
+            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.addr = (spec["host"], int(spec["port"]))
+
+    def apply(self) -> None:
+        if self.kind == "mf624":
+            for r in self.das:
+                r.value = mf624_map.DAC_ZERO
+            self.gpioc.value = self.gpioc.value & ~(mf624_map.LDAC | mf624_map.DACEN) & 0xFFFFFFFF
+            self.dout.value = int(self.spec.get("dout_safe", 0))
+        elif self.kind == "udp":
+            for _ in range(3):
+                try:
+                    self.sock.sendto(protocol.pack_safe(time.time_ns()), self.addr)
+                except OSError:
+                    pass
+
+    def close(self) -> None:
+        if self.kind == "mf624":
+            self.gpioc = self.dout = None  # type: ignore[assignment]
+            self.das = []
+            self.maps.close()
+        elif self.kind == "udp":
+            self.sock.close()
+
+
+def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float, priority: int, loop_pid: int) -> int:
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError):
+            pass
+    hb = Heartbeat(heartbeat)
+    act = _Action(action)
+    a = hb.a
+    a[WD_PID] = os.getpid()
+    reapply_ns = 20_000_000
+    last_apply = 0
+    try:
+        while True:
+            st = int(a[STATE])
+            if st == DONE:
+                return 0
+            now = time.monotonic_ns()
+            orphan = os.getppid() != loop_pid
+            if st == TRIP_NOW or orphan or (st == ARMED and now - int(a[LAST]) > timeout_ns):
+                act.apply()
+                a[SAFE_WRITES] += 1
+                if st != TRIPPED:
+                    a[TRIP_T] = time.monotonic_ns()
+                    a[STATE] = TRIPPED
+                last_apply = now
+                if orphan:
+                    return 3
+            elif st == TRIPPED and now - last_apply > reapply_ns:  # keep them safe until the loop ends
+                act.apply()
+                a[SAFE_WRITES] += 1
+                last_apply = now
+            time.sleep(poll_s)
+    finally:
+        act.close()
+        hb.close()
+
+
+def start_watchdog(action: dict[str, Any], ts: float, periods: float, priority: int = 0,
+                   wait_s: float = 10.0) -> tuple[subprocess.Popen[bytes], Heartbeat]:  # fmt: skip
+    """Start the watchdog process for a loop of sample time ``ts``; returns it and the (unarmed) heartbeat."""
+    folder = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else tempfile.gettempdir()
+    fd, path = tempfile.mkstemp(prefix=f"ricsmc-wd-{os.getpid()}-", dir=folder)
+    os.close(fd)
+    hb = Heartbeat(path, create=True)
+    timeout_ns = int(periods * ts * 1e9)
+    hb.a[TIMEOUT] = timeout_ns
+    hb.a[LOOP_PID] = os.getpid()
+    poll = min(max(ts / 4.0, 2e-4), 0.01)
+    cmd = [sys.executable, "-S", str(Path(__file__).resolve()), "--heartbeat", path, "--action", json.dumps(action),
+           "--timeout-ns", str(timeout_ns), "--poll", repr(poll), "--priority", str(priority),
+           "--loop-pid", str(os.getpid())]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+    t_end = time.monotonic() + wait_s
+    while hb.a[WD_PID] == 0:
+        if proc.poll() is not None:
+            hb.close(unlink=True)
+            raise RuntimeError(f"the watchdog process exited with code {proc.returncode} before it was ready")
+        if time.monotonic() > t_end:
+            proc.kill()
+            hb.close(unlink=True)
+            raise RuntimeError(f"the watchdog process was not ready after {wait_s:g} s")
+        time.sleep(0.002)
+    return proc, hb
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description="ricsmc real-time watchdog (started by the loop)")
+    p.add_argument("--heartbeat", required=True)
+    p.add_argument("--action", required=True)
+    p.add_argument("--timeout-ns", type=int, required=True)
+    p.add_argument("--poll", type=float, required=True)
+    p.add_argument("--priority", type=int, default=0)
+    p.add_argument("--loop-pid", type=int, required=True)
+    a = p.parse_args(argv)
+    return _run(a.heartbeat, json.loads(a.action), a.timeout_ns, a.poll, a.priority, a.loop_pid)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
