@@ -90,8 +90,14 @@ class LogRing:
         self._thread = threading.Thread(target=self._work, name="ricsmc-rt-writer", daemon=True)
 
     def start(self) -> None:
-        """Write the header (zero rows) and start the writer thread."""
+        """Write the header (zero rows)."""
         self.stream.append_result(self._result(0, 0))
+
+    def start_writer(self, fifo_priority: int = 0) -> None:
+        """Start the writer thread. Started after the loop's scheduling grants, it inherits the loop's CPU and,
+        with ``fifo_priority`` > 0, runs SCHED_FIFO at that (lower) priority: a writer preempted by other
+        processes while it holds the interpreter lock would stall the loop for a time slice."""
+        self._prio = int(fifo_priority)
         self._thread.start()
 
     def full(self) -> bool:
@@ -106,8 +112,14 @@ class LogRing:
     def close(self, timeout: float = 30.0) -> None:
         """Flush, let the writer finish and stop it."""
         self.flush()
-        self._q.put(None)
-        self._thread.join(timeout)
+        if self._thread.is_alive():
+            self._q.put(None)
+            self._thread.join(timeout)
+        elif self._thread.ident is None:  # never started: write what the loop put, here
+            self._thread = threading.Thread(target=self._work, daemon=True)
+            self._q.put(None)
+            self._thread.start()
+            self._thread.join(timeout)
 
     def _result(self, a: int, b: int) -> RtResult:
         idx = np.arange(a, b) % self.cap
@@ -119,6 +131,13 @@ class LogRing:
                          timing, self.external)  # fmt: skip
 
     def _work(self) -> None:
+        import os
+
+        if getattr(self, "_prio", 0) > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._prio))
+            except OSError:
+                pass
         while True:
             item = self._q.get()
             if item is None:

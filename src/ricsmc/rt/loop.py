@@ -245,12 +245,14 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
             notes.append("not in the main thread: SIGINT/SIGTERM not handled by the loop")
         grants = system.acquire("off" if simulated else cfg.scheduling, cfg.priority, cfg.cpu)
         notes += grants.notes
+        ring.start_writer(max(1, cfg.priority - 20) if grants.fifo else 0)
+        refs.row(0)
         if on_start is not None:
             on_start(be)
         now = clock.now
         t0 = now() + 2 * ts_ns  # the first deadline: time to settle after the set-up
         if hb is not None:
-            hb.beat(now(), -1)
+            hb.beat(t0, -1)  # period 0 is due by t0 + timeout
             hb.a[0] = ARMED
         shift = 0
         consecutive = 0

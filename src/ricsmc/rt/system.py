@@ -38,9 +38,13 @@ class Grants:
     _old_affinity: Any = None
     _gc_was_enabled: bool = True
     _switch: float = 0.005
+    _released: bool = False
 
     def release(self) -> None:
-        """Restore the scheduling policy, affinity, memory locking, collector and switch interval."""
+        """Restore the scheduling policy, affinity, memory locking, collector and switch interval (once)."""
+        if self._released:
+            return
+        self._released = True
         if self.fifo and self._old_policy is not None:
             try:
                 os.sched_setscheduler(0, self._old_policy[0], os.sched_param(self._old_policy[1]))

@@ -31,6 +31,7 @@ class TwinBackend(Backend):
 
     def open(self, run: Any, clock: Any) -> None:
         self.plant = TwinPlant(run)
+        self.plant._ensure(0)  # the first chunk of noise and stage torques before the clock starts
         self.state = self.plant.x.copy()
         self.u[:] = run.u0
 
