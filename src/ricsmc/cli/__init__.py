@@ -7,7 +7,7 @@ still writes its partial log; an interrupted run writes its partial log and exit
 
 from __future__ import annotations
 
-from . import map, mc, paper, replay, report, run, tune  # noqa: F401  (registration by import)
+from . import map, mc, paper, replay, report, rt, run, tune, twin_server, validate  # noqa: F401  (registration)
 from ._common import app, parse_overrides
 
 __all__ = ["app", "parse_overrides", "main"]

@@ -249,6 +249,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
         refs.row(0)
         if on_start is not None:
             on_start(be)
+        be.arm()
         now = clock.now
         t0 = now() + 2 * ts_ns  # the first deadline: time to settle after the set-up
         if hb is not None:
@@ -407,6 +408,8 @@ def _final_safe(be: Backend, hb: Any, notes: list[str]) -> None:
     """``backend.safe()``; on failure ``backend.close()``; on failure the watchdog trips (TRIP_NOW)."""
     try:
         be.safe()
+        if hb is not None and hb.a[0] != TRIPPED:
+            hb.a[0] = DONE  # outputs safe: disarm before close (which may wait, e.g. for the UDP server's counters)
         be.close()
         return
     except Exception as exc:
@@ -428,7 +431,7 @@ def _final_safe(be: Backend, hb: Any, notes: list[str]) -> None:
 def _stop_watchdog(proc: Any, hb: Any) -> dict[str, Any]:
     if proc is None or hb is None:
         return {"running": False}
-    info = {"running": True, "tripped": hb.a[0] == TRIPPED, "trip_time_ns": int(hb.a[TRIP_T]),
+    info = {"running": True, "tripped": hb.a[0] == TRIPPED or hb.a[TRIP_T] != 0, "trip_time_ns": int(hb.a[TRIP_T]),
             "safe_writes": int(hb.a[7])}  # fmt: skip
     hb.a[0] = DONE
     try:

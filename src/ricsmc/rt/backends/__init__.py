@@ -44,6 +44,9 @@ class Backend:
     def open(self, run: Any, clock: Any) -> None:
         """Connect, initialise the device, outputs at their start values."""
 
+    def arm(self) -> None:
+        """Called just before the first period (after the set-up, which may take a while)."""
+
     def read(self, k: int, y: np.ndarray) -> None:
         """Measured angles of period ``k`` into ``y`` (2,) [rad, user frame]."""
         raise NotImplementedError

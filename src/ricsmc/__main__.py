@@ -1,0 +1,5 @@
+"""``python -m ricsmc``: the command line (the same as the ``ricsmc`` script)."""
+
+from .cli import main
+
+main()

@@ -1,0 +1,1 @@
+"""``ricsmc validate LOG``: how far is a rig from the twin? (placeholder, filled below)"""
