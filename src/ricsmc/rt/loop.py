@@ -260,13 +260,13 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
         policy = cfg.overrun
         while k < n:
             deadline = t0 + k * ts_ns + shift
+            j = refs.row(k)  # a new chunk of references is made here, before the sleep
+            r = refs.R[j]
             clock.sleep_until(deadline)
             wake = now()
             if signals:
                 raise _Stop("signal", f"{_SIGNAL_NAMES.get(signals[0], signals[0])} received")
             t = k * ts
-            j = refs.row(k)
-            r = refs.R[j]
             try:
                 be.read(k, y)
             except BackendError as exc:

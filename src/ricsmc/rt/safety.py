@@ -21,7 +21,11 @@ SAFE_U = (0.0, 0.0, 0.0)
 
 
 class Envelope:
-    """Checks of ``[realtime.envelope]`` for a scenario's output range (user frame)."""
+    """Checks of ``[realtime.envelope]`` for a scenario's output range (user frame).
+
+    The angle check of an axis arms once its angle is inside the envelope: a rig that starts at rest on a stop
+    may lift off it.
+    """
 
     def __init__(self, cfg: Any, sc: Any):
         (plo, phi), (alo, ahi) = sc.profile.output_limits_deg(sc.plant)
@@ -35,6 +39,7 @@ class Envelope:
         self.hist = np.zeros((self.w, 2))
         self.n = 0
         self.dt = self.w * sc.Ts
+        self.armed = [False, False]  # an axis that starts outside (at rest on a stop) is checked once inside
 
     def check_y(self, y: np.ndarray) -> str:
         """'' or why the measured angles ``y`` leave the envelope (called once per period, in order)."""
@@ -44,7 +49,10 @@ class Envelope:
             v = float(y[i])
             if not math.isfinite(v):
                 return f"measured {name} is not finite ({v})"
-            if v < self.lo[i] or v > self.hi[i]:
+            inside = self.lo[i] <= v <= self.hi[i]
+            if inside:
+                self.armed[i] = True
+            elif self.armed[i]:
                 return (f"measured {name} = {math.degrees(v):.2f} deg outside the envelope "
                         f"[{math.degrees(self.lo[i]):.2f}, {math.degrees(self.hi[i]):.2f}] deg "
                         "(realtime.envelope.stop_margin_deg)")  # fmt: skip
