@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ReplayReport", "replay_log", "replay_measurements", "first_difference", "MEASUREMENT_COLUMNS"]
+__all__ = ["ReplayReport", "replay_log", "replay_measurements", "first_difference", "MEASUREMENT_COLUMNS",
+           "is_realtime_log"]
 
 #: columns --measurements needs
 MEASUREMENT_COLUMNS = ("t", "psi_meas", "phi_meas", "psi_ref", "dpsi_ref", "ddpsi_ref", "phi_ref", "dphi_ref",
@@ -36,6 +37,18 @@ class ReplayReport:
     columns: list[str]
     mismatch: dict[str, Any] | None = None  # column, row, t, logged, replayed
     notes: list[str] = field(default_factory=list)
+    controller: str = ""  # the law replayed (measurements replay)
+    logged_controller: str = ""  # the law that produced the log
+    differences: dict[str, dict[str, float]] = field(default_factory=dict)  # column -> max_abs, rms (measurements)
+
+    @property
+    def other_law(self) -> bool:
+        """True when another law than the logged one was replayed (a difference is then a finding, not a failure)."""
+        return bool(self.controller) and bool(self.logged_controller) and self.controller != self.logged_controller
+
+    def difference_summary(self) -> str:
+        """One line per column: largest and rms difference replayed - logged."""
+        return "; ".join(f"{c}: max |d| {d['max_abs']:.4g}, rms {d['rms']:.4g} MU" for c, d in self.differences.items())
 
     def summary(self) -> str:
         """One line: what was compared and the first difference, if any."""
@@ -156,19 +169,46 @@ def replay_measurements(path: str | Path, scenario: str | None = None, controlle
     for i, ax in enumerate(("psi", "phi")):
         R[:, i, 0], R[:, i, 1], R[:, i, 2] = cols[f"{ax}_ref"], cols[f"d{ax}_ref"], cols[f"dd{ax}_ref"]
     R[:, 2, 0] = cols["u3_ref"]
+    # a real-time log (ricsmc.rt): rows of skipped periods (rt_mode 1) hold u without a law step; the safe stop's
+    # rows (rt_mode 2) come after the law's and are not replayed
+    mode = np.asarray(cols["rt_mode"], dtype=np.int64) if "rt_mode" in cols else np.zeros(t.size, dtype=np.int64)
+    law_rows = mode == 0
+    if (mode == 2).any():
+        n = min(n, int(np.flatnonzero(mode == 2)[0]))
+    bad = np.flatnonzero(law_rows[:n] & ~np.isfinite(Y[:n]).all(axis=1))
+    n = int(bad[0]) if bad.size else n
     S, ast, fb = ctrl.init(), run.ast0.copy(), run.fb0.copy()
     P, step, ap = ctrl.design.params, ctrl.law.step, run.ap
     cmd, u, diag = np.zeros(3), np.zeros(3), np.zeros((2, ND))
     U = np.full((t.size, 3), np.nan)
+    if n and not law_rows[0]:
+        u[:] = np.nan
     for k in range(n):
-        cmd[0] = cmd[1] = 0.0
-        cmd[2] = R[k, 2, 0]
-        step(P, S, float(t[k]), Y[k], R[k], fb, cmd, diag)
-        actuator_step(ap, ast, cmd, u, fb)
+        if law_rows[k]:
+            cmd[0] = cmd[1] = 0.0
+            cmd[2] = R[k, 2, 0]
+            step(P, S, float(t[k]), Y[k], R[k], fb, cmd, diag)
+            actuator_step(ap, ast, cmd, u, fb)
         U[k] = u
     logged = {c: np.asarray(cols[c])[:n] for c in ("u1", "u2", "u3")}
     replayed = {c: U[:n, i] for i, c in enumerate(("u1", "u2", "u3"))}
     report = _compare(logged, replayed, ["u1", "u2", "u3"], t)
+    report.controller, report.logged_controller = str(name), str(meta.get("controller", ""))
+    for c in ("u1", "u2", "u3"):
+        d = replayed[c] - np.asarray(logged[c], dtype=np.float64)
+        d = d[np.isfinite(d)]
+        report.differences[c] = {"max_abs": float(np.abs(d).max()) if d.size else 0.0,
+                                 "rms": float(np.sqrt(np.mean(d * d))) if d.size else 0.0}  # fmt: skip
+    if (mode[:n] == 1).any():
+        report.notes.append(f"{int((mode[:n] == 1).sum())} skipped period(s) (overrun policy skip): u held, no law step")
     if n < t.size:
-        report.notes.append(f"{t.size - n} last row(s) without finite measurements not replayed")
+        report.notes.append(f"{t.size - n} last row(s) not replayed (safe stop, or no finite measurements)")
     return report
+
+
+def is_realtime_log(path: str | Path) -> bool:
+    """True for a log of the real-time loop (``ricsmc rt``: metadata key ``realtime``)."""
+    from .io.logs import read_log
+
+    _cols, meta = read_log(path)
+    return "realtime" in meta

@@ -34,22 +34,26 @@ def replay(
     ] = None,
     controller: Annotated[
         str | None,
-        typer.Option("--controller", "-c", metavar="NAME", help="with --measurements: controller (default: the log's)"),
+        typer.Option("--controller", "-c", metavar="NAME", help="replay the measurements through this controller "
+                     "(default: the log's); another law than the logged one reports the difference (exit 0)"),
     ] = None,
 ) -> None:
     """Re-run a simulated log from its embedded scenario, controller and seed and compare every column.
 
+    A real-time log (`ricsmc rt`), or --controller, replays the logged measurements through the law instead.
     LOG is a log file (.parquet, .csv, .mat, or the .partial.arrows stream of an unfinished run). Exit 0 when
     it reproduces bit for bit, 1 with the first differing column and row when not, 2 when it cannot be read.
     """
-    from ..replay import replay_log, replay_measurements
+    from ..replay import is_realtime_log, replay_log, replay_measurements
 
     try:
-        if measurements:
+        realtime = is_realtime_log(log)
+        if measurements or realtime or controller:  # a real-time log cannot be re-simulated: its measurements
+            measurements = True
             report = replay_measurements(log, scenario, controller)
         else:
-            if scenario or controller:
-                raise ConfigError("--scenario and --controller apply to --measurements only")
+            if scenario:
+                raise ConfigError("--scenario applies to --measurements (or --controller) only")
             report = replay_log(log)
     except (ConfigError, ValueError, OSError, KeyError) as exc:
         raise _fail(f"cannot replay {log}: {exc}") from None
@@ -61,5 +65,9 @@ def replay(
     colour = "green" if report.ok else "red"
     console.print(f"{escape(str(log))}: {what} [{colour}]{escape(report.summary())}[/{colour}]", highlight=False,
                   soft_wrap=True)  # fmt: skip
+    if report.other_law:  # another law on the same measurements: the difference is the finding
+        console.print(f"{escape(report.controller)} against the logged {escape(report.logged_controller)}: "
+                      f"{escape(report.difference_summary())}", highlight=False, soft_wrap=True)  # fmt: skip
+        return
     if not report.ok:
         raise typer.Exit(code=1)
