@@ -12,7 +12,8 @@ act on the MEAS stream and are drawn from a seeded generator, so a test knows wh
 
 The counters (STATS) say what was injected: ``dropped``, ``duplicated``, ``reordered`` (held datagrams sent
 after a later one: reorders and spikes), ``delayed`` (spikes), ``last_seq`` (the last sequence number
-produced), ``safe_at_ns`` (CLOCK_MONOTONIC time of the first SAFE received). Loopback addresses only.
+produced), ``held_ages_s`` (the age of each held datagram when it was sent: a client counts those older than
+its threshold late), ``safe_at_ns`` (CLOCK_MONOTONIC time of the first SAFE received). Loopback addresses only.
 """
 
 from __future__ import annotations
@@ -82,6 +83,7 @@ class TwinServer:
         self.port = self.sock.getsockname()[1]
         self.ts = float(run.scenario.Ts)
         self.stopped = False
+        self._reanchor = False
         self.counters: dict[str, Any] = {}
         self._session_reset()
         warm = TwinPlant(self.run)  # load the compiled pieces now, not in the first session's periods
@@ -102,7 +104,8 @@ class TwinServer:
         self.rng = np.random.default_rng([self.faults.seed, 0xFA17])
         self.counters = {"sent": 0, "dropped": 0, "duplicated": 0, "reordered": 0, "delayed": 0, "last_seq": -1,
                          "commands": 0, "safe_received": 0, "safe_at_ns": 0, "sessions":
-                         self.counters.get("sessions", 0), "scheduling": self.counters.get("scheduling", {})}  # fmt: skip
+                         self.counters.get("sessions", 0), "scheduling": self.counters.get("scheduling", {}),
+                         "max_tick_lag_ns": 0, "held_ages_s": []}  # fmt: skip
         self.safe = False
 
     def _send(self, pkt: bytes) -> None:
@@ -113,6 +116,13 @@ class TwinServer:
         except OSError:
             pass
 
+    def _release(self, pkt: bytes) -> None:
+        """Send a held datagram, recording its age (now - its sampling time)."""
+        ages = self.counters["held_ages_s"]
+        if len(ages) < 100_000:
+            ages.append(round((time.time_ns() - P.HEADER.unpack_from(pkt)[5]) * 1e-9, 7))
+        self._send(pkt)
+
     def _handle(self, data: bytes, addr: tuple[str, int]) -> None:
         if len(data) < P.HEADER.size:
             return
@@ -121,6 +131,7 @@ class TwinServer:
             return
         if kind == P.HELLO:
             self._session_reset()
+            self._reanchor = True  # the reset took a while: start the session's schedule now
             self.counters["sessions"] += 1
             self.client = addr
             nx = self.run.scenario.profile.nx
@@ -141,7 +152,7 @@ class TwinServer:
             for item in self.held:  # what it still holds goes now, then the counters
                 if item[2]:
                     self.counters["reordered"] += 1
-                self._send(item[1])
+                self._release(item[1])
             self.held = []
             self.sock.sendto(P.header(P.STATS, 0, time.time_ns()) + json.dumps(self.counters).encode(), addr)
             self.client = None
@@ -193,7 +204,7 @@ class TwinServer:
         for item in self.held:
             if item[0] <= self.k and item[2]:
                 self.counters["reordered"] += 1
-                self._send(item[1])
+                self._release(item[1])
             else:
                 keep.append(item)
         self.held = keep
@@ -228,7 +239,14 @@ class TwinServer:
                 t0, i = clock.now(), 0
                 deadline = t0
             clock.sleep_until(deadline)
+            lag = clock.now() - deadline
+            if lag > self.counters.get("max_tick_lag_ns", 0):
+                self.counters["max_tick_lag_ns"] = lag
             self._drain()
+            if self._reanchor:
+                self._reanchor = False
+                t0, i = clock.now(), 0
+                continue
             if self.client is not None:
                 self._period(y, x)
 

@@ -51,6 +51,7 @@ class UdpBackend(Backend):
                   "stale_max_s": 0.0}  # fmt: skip
         self.server_stats: dict[str, Any] = {}
         self.ages: list[float] = []
+        self.late_ages: list[float] = []  # ages of the late datagrams [s] (the first 1000)
 
     def describe(self) -> str:
         return f"udp://{self.addr[0]}:{self.addr[1]}"
@@ -120,6 +121,8 @@ class UdpBackend(Backend):
         age = rx_ns - t_ns
         if age > self.late_ns:
             c["late"] += 1
+            if len(self.late_ages) < 1000:
+                self.late_ages.append(round(age * 1e-9, 6))
         if len(self.ages) < 200_000:
             self.ages.append(age * 1e-9)
         if seq < self.max_seq:
@@ -191,7 +194,7 @@ class UdpBackend(Backend):
         try:
             self.safe()
             s.sendto(P.header(P.BYE, 0, time.time_ns()), self.addr)
-            t_end = time.monotonic() + 1.0
+            t_end = time.monotonic() + 3.0
             s.settimeout(0.05)
             while time.monotonic() < t_end:  # the held datagrams, then the server's counters
                 try:
@@ -225,6 +228,7 @@ class UdpBackend(Backend):
             a = np.asarray(self.ages)
             out["age_p50_s"], out["age_p99_s"], out["age_max_s"] = (float(np.percentile(a, 50)),
                                                                      float(np.percentile(a, 99)), float(a.max()))
+        out["late_ages_s"] = list(self.late_ages)
         out["server"] = self.server_stats
         return out
 

@@ -1,0 +1,97 @@
+"""The UDP twin: a twin server process on loopback and the loop's packet accounting.
+
+Oracles: the server's own record of what it injected (seeded faults: every dropped, duplicated and reordered
+datagram is counted by the client exactly; delay spikes are classified late by their age), the server's
+record of when it received SAFE (the watchdog on the UDP twin), and the loopback-only rule.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ricsmc import ConfigError, load_scenario
+from ricsmc.rt import run_realtime
+from ricsmc.rt.backends import open_spec
+
+
+def _server(*args):
+    proc = subprocess.Popen([sys.executable, "-m", "ricsmc", "twin-server", "nominal", "--port", "0", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    line = proc.stdout.readline()
+    if not line.startswith("listening on udp://"):
+        proc.kill()
+        raise AssertionError(f"twin-server did not start: {line!r} {proc.stderr.read()}")
+    return proc, int(line.rsplit(":", 1)[1])
+
+
+def test_faults_are_counted_as_injected():
+    """10 % loss, 2 % delay spikes of 5 ms, 3 % reordering, 3 % duplication at 1 kHz for 2 s."""
+    proc, port = _server("--seed", "11", "--loss", "0.1", "--spike", "0.02", "--spike-ms", "5", "--reorder", "0.03",
+                         "--duplicate", "0.03")  # fmt: skip
+    sc = load_scenario("nominal", {"duration": 2.0, "realtime": {
+        "safe_ramp_s": 0.05, "watchdog_periods": 50.0, "udp": {"late_after_s": 0.0025, "max_stale_s": 0.5}}})  # fmt: skip
+    try:
+        res = run_realtime(sc, f"udp://127.0.0.1:{port}", "ric-ismc-retuned")
+    finally:
+        proc.terminate()
+        proc.wait(30)
+    c = res.realtime["counters"]
+    srv = c["server"]
+    assert res.realtime["stop_kind"] == "completed" and res.realtime["periods_run"] == 2000
+    assert srv["dropped"] > 100 and srv["delayed"] > 10 and srv["reordered"] > srv["delayed"]
+    assert c["lost"] == srv["dropped"]
+    assert c["duplicated"] == srv["duplicated"]
+    assert c["reordered"] == srv["reordered"]  # reorders and spikes: sent after a later datagram
+    # late: older than 2.5 ms on arrival; the server held them that long (every spike, and a reordered one whose
+    # next datagrams were lost or held too); on-time datagrams arrive within ~0.1 ms
+    assert c["late"] == sum(a > 0.0025 for a in srv["held_ages_s"]) >= srv["delayed"]
+    assert c["received"] == srv["sent"]
+    assert c["held_periods"] > 0  # periods without a new measurement held the last one
+    assert np.isfinite(res.y[res.timing["rt_mode"] == 0]).all()
+
+
+def test_a_stalled_law_makes_the_udp_twin_safe_within_two_periods():
+    proc, port = _server("--set", "Ts=0.02")
+    sc = load_scenario("nominal", {"duration": 2.0, "Ts": 0.02, "realtime": {"safe_ramp_s": 0.0}})
+    from ricsmc.laws import get_law
+    from ricsmc.sim.simulator import make_controller
+
+    c = make_controller(sc, "ric-ismc-retuned")
+    c.step(c.init(), 0.0, np.zeros(2), np.zeros((3, 3)))  # compile the law's own step before the clock starts
+    law, k, stall = get_law("ric-ismc").step, [0], []
+
+    def step(P, S, t, y, r, fb, cmd, diag):
+        law(P, S, t, y, r, fb, cmd, diag)
+        if k[0] == 10:
+            stall.append(time.monotonic_ns())
+            time.sleep(0.3)
+        k[0] += 1
+
+    try:
+        res = run_realtime(sc, f"udp://127.0.0.1:{port}", "ric-ismc-retuned", step=step)
+    finally:
+        proc.terminate()
+        proc.wait(30)
+    srv = res.realtime["counters"]["server"]
+    assert res.realtime["stop_kind"] == "watchdog" and "no period completed for 2 periods" in res.realtime["stop_reason"]
+    assert srv["safe_received"] > 0 and 0 < srv["safe_at_ns"] - stall[0] <= 2 * sc.Ts * 1e9
+
+
+def test_loopback_only():
+    sc = load_scenario("nominal")
+    with pytest.raises(ConfigError, match="not a loopback address"):
+        open_spec("udp://198.51.100.1:9150", sc.realtime)
+    res = subprocess.run([sys.executable, "-m", "ricsmc", "twin-server", "--host", "198.51.100.1", "--port", "0"],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert res.returncode == 2 and "is not a loopback address" in res.stderr
+
+
+def test_server_rejects_bad_fault_rates():
+    res = subprocess.run([sys.executable, "-m", "ricsmc", "twin-server", "--loss", "1.5", "--port", "0"],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert res.returncode == 2 and "--loss must be in [0, 1], got 1.5" in res.stderr
