@@ -1,0 +1,159 @@
+"""``ricsmc rt``, ``replay`` and ``validate`` as a user runs them.
+
+Oracles: the stated exit codes and messages on SIGINT (130) and SIGTERM (143); the emulated card's latched
+outputs after the process ended (0 V, DACEN clear), also after ``kill -9`` (the watchdog process sees its
+loop gone); the stream file a killed run leaves behind (readable); replay determinism (the logged
+measurements through the same law give the logged u bit for bit); the twin validated against a log of the
+same twin without noise or uncertainty fits exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ricsmc import load_scenario
+from ricsmc.cli import app
+from ricsmc.io.logs import read_log
+from ricsmc.rt import SimClock, run_realtime
+from ricsmc.rt import mf624_map as R
+
+runner = CliRunner()
+
+
+def _rt(args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "ricsmc", "rt", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)  # fmt: skip
+
+
+def _wait_for(path: Path, proc, timeout=120.0):
+    """Until the run's stream holds rows (the loop is running)."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if path.exists() and path.stat().st_size > 20_000:
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"ricsmc rt exited early: {proc.communicate()}")
+        time.sleep(0.05)
+    raise AssertionError("the run did not start")
+
+
+def test_sigint_stops_safely_with_exit_130(tmp_path):
+    args = ["nominal", "--backend", "twin", "--duration", "60", "--out", str(tmp_path), "--set", "Ts=0.005",
+            "--set", "realtime.safe_ramp_s=0.1"]  # fmt: skip
+    proc = _rt(args)
+    _wait_for(tmp_path / "nominal__ric-ismc-retuned.partial.arrows", proc)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (out, err)
+    assert "safe stop: SIGINT received; outputs at 0 V; log written to" in " ".join(err.split())
+    cols, meta = read_log(tmp_path / "nominal__ric-ismc-retuned.parquet")
+    assert meta["status"] == "interrupted" and meta["realtime"]["stop_kind"] == "signal"
+    mode = cols["rt_mode"]
+    assert (mode[-20:] == 2).all() and cols["u1"][-1] == 0.0 and cols["u2"][-1] == 0.0
+    assert not (tmp_path / "nominal__ric-ismc-retuned.partial.arrows").exists()
+
+
+def _emulator(tmp_path, over):
+    import tempfile
+
+    folder = "/dev/shm" if os.access("/dev/shm", os.W_OK) else str(tmp_path)
+    d = tempfile.mkdtemp(dir=folder, prefix="ricsmc-test-mf624-")
+    proc = subprocess.Popen([sys.executable, "-m", "ricsmc.rt.emulator", "--folder", d, "--overrides",
+                             json.dumps(over), "--history", f"{d}/history.json"], stdout=subprocess.PIPE, text=True)  # fmt: skip
+    line = proc.stdout.readline().split()
+    assert line and line[0] == "ready", line
+    return proc, d, line[1], line[2]
+
+
+def _emulator_end(proc, d):
+    proc.terminate()
+    proc.wait(30)
+    with open(f"{d}/history.json") as fh:
+        return json.load(fh)
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "kill -9"])
+def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
+    over = {"Ts": 0.005, "initial": {"trim": False, "psi_deg": -45.0}}
+    emu, d, dev, sysfs = _emulator(tmp_path, over)
+    args = ["nominal", "--backend", f"mf624:{dev}", "--duration", "60", "--out", str(tmp_path), "--set", "Ts=0.005",
+            "--set", "initial.trim=false", "--set", "initial.psi_deg=-45", "--set", "realtime.safe_ramp_s=0.1",
+            "--set", f"realtime.mf624.sysfs_root='{sysfs}'"]  # fmt: skip
+    proc = _rt(args)
+    partial = tmp_path / "nominal__ric-ismc-retuned.partial.arrows"
+    try:
+        _wait_for(partial, proc)
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGTERM if how == "SIGTERM" else signal.SIGKILL)
+        out, err = proc.communicate(timeout=60)
+        time.sleep(0.2)  # the watchdog's look after its loop died
+    finally:
+        h = _emulator_end(emu, d)
+    assert h["outputs"] == [R.DAC_ZERO] * 8 and not h["gpioc"] & R.DACEN
+    assert any(code != R.DAC_ZERO for _t, _ch, code in h["history"])  # the outputs were driven before
+    if how == "SIGTERM":
+        assert proc.returncode == 143 and "safe stop: SIGTERM received" in " ".join(err.split())
+        _cols, meta = read_log(tmp_path / "nominal__ric-ismc-retuned.parquet")
+        assert meta["realtime"]["stop_kind"] == "signal"
+    else:  # the stream survives: readable, marked incomplete, at most about a flush interval short
+        assert proc.returncode == -signal.SIGKILL
+        cols, meta = read_log(partial)
+        assert meta["incomplete"] and cols["t"].size > 50 and np.isfinite(cols["psi_meas"]).all()
+
+
+@pytest.fixture(scope="module")
+def rt_log(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rtlog")
+    sc = load_scenario("nominal", {"duration": 1.0, "seed": 2, "sensor": {"noise_std_deg": 0.05, "quantize": True},
+                                   "realtime": {"safe_ramp_s": 0.05}})  # fmt: skip
+    return run_realtime(sc, "twin", "ric-ismc-retuned", out=d, clock=SimClock()).path
+
+
+def test_replay_of_a_realtime_log_is_bit_identical(rt_log):
+    res = runner.invoke(app, ["replay", str(rt_log)])
+    assert res.exit_code == 0, res.output
+    assert "reproduces bit for bit: 1000 rows x 3 columns" in res.output
+    assert "50 last row(s) not replayed" in res.output
+
+
+def test_replay_with_another_law_reports_the_difference(rt_log):
+    res = runner.invoke(app, ["replay", str(rt_log), "--controller", "dob-smc-retuned"])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())
+    assert "dob-smc-retuned against the logged ric-ismc-retuned: u1: max |d|" in text
+
+
+def test_validate_fits_the_same_twin_exactly_and_a_perturbed_one_not(tmp_path):
+    sc = load_scenario("nominal", {"duration": 1.0, "realtime": {"safe_ramp_s": 0.0}})
+    log = run_realtime(sc, "twin", "ric-ismc-retuned", out=tmp_path / "a", clock=SimClock()).path
+    res = runner.invoke(app, ["validate", str(log), "--out", str(tmp_path / "v")])
+    assert res.exit_code == 0, res.output
+    rep = json.loads((tmp_path / "v" / "nominal__ric-ismc-retuned__validate.json").read_text())
+    assert rep["channels"]["psi"]["max_error_deg"] == 0.0 and rep["channels"]["phi"]["max_error_deg"] == 0.0
+    assert (tmp_path / "v" / "nominal__ric-ismc-retuned__validate.png").stat().st_size > 10_000
+    step = {"kind": "steps", "times": [0.0, 0.1], "values_deg": [0.0, 10.0], "smoothing": 0.2}
+    worse = load_scenario("nominal", {"duration": 1.0, "uncertainty": {"mode": "worst", "level": 0.3},
+                                      "reference": {"psi": step}, "realtime": {"safe_ramp_s": 0.0}})  # fmt: skip
+    log2 = run_realtime(worse, "twin", "ric-ismc-retuned", out=tmp_path / "b", clock=SimClock()).path
+    from ricsmc.rt.validate import validate_log
+
+    rep2 = validate_log(log2)
+    assert rep2.channels["psi"]["max_error_deg"] > 1e-4 and rep2.channels["psi"]["nrmse"] > 0.0  # not exact any more
+
+
+def test_rt_reports_bad_input_naming_the_option(tmp_path):
+    res = runner.invoke(app, ["rt", "nominal", "--backend", "serial", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--backend must be one of twin, udp://HOST:PORT, mf624[:/dev/uioN]" in res.output
+    res = runner.invoke(app, ["rt", "nominal", "--backend", "mf624", "--set",
+                              f"realtime.mf624.sysfs_root='{tmp_path}'", "--out", str(tmp_path)])  # fmt: skip
+    assert res.exit_code == 2 and "no UIO device named mf624" in res.output
