@@ -68,8 +68,21 @@ def _emulator(tmp_path, over):
 
     folder = "/dev/shm" if os.access("/dev/shm", os.W_OK) else str(tmp_path)
     d = tempfile.mkdtemp(dir=folder, prefix="ricsmc-test-mf624-")
-    proc = subprocess.Popen([sys.executable, "-m", "ricsmc.rt.emulator", "--folder", d, "--overrides",
-                             json.dumps(over), "--history", f"{d}/history.json"], stdout=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ricsmc.rt.emulator",
+            "--folder",
+            d,
+            "--overrides",
+            json.dumps(over),
+            "--history",
+            f"{d}/history.json",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     line = proc.stdout.readline().split()
     assert line and line[0] == "ready", line
     return proc, d, line[1], line[2]

@@ -104,8 +104,13 @@ def _raising(at, what):
     return step
 
 
-@pytest.mark.parametrize(("what", "kind", "text"), [("raise", "controller", "controller raised ZeroDivisionError"),
-                                                    ("nan", "nonfinite", "controller output cmd[1] = nan")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("what", "kind", "text"),
+    [
+        ("raise", "controller", "controller raised ZeroDivisionError"),
+        ("nan", "nonfinite", "controller output cmd[1] = nan"),
+    ],
+)
 def test_law_fault_gives_a_safe_stop_and_a_log_with_the_reason(tmp_path, what, kind, text):
     sc = _sc(duration=0.2, realtime={"safe_ramp_s": 0.02})
     be = TwinBackend()

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from ricsmc import load_scenario
-from ricsmc.rt import run_realtime
 from ricsmc.rt import mf624_map as R
+from ricsmc.rt import run_realtime
 from ricsmc.rt.backends import BackendError
 from ricsmc.rt.backends.mf624 import Mf624Backend, angle_to_counts, counts_to_angle, mu_to_code
 from ricsmc.rt.emulator import EmulatedMF624
@@ -146,8 +146,21 @@ def _emulator(tmp_path, over):
 
     d = tempfile.mkdtemp(dir=folder, prefix="ricsmc-test-mf624-")
     over = {**over, "realtime": {**over.get("realtime", {}), "mf624": {"sysfs_root": f"{d}/sys/class/uio"}}}
-    proc = subprocess.Popen([sys.executable, "-m", "ricsmc.rt.emulator", "--folder", d, "--overrides",
-                             json.dumps(over), "--history", f"{d}/history.json"], stdout=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ricsmc.rt.emulator",
+            "--folder",
+            d,
+            "--overrides",
+            json.dumps(over),
+            "--history",
+            f"{d}/history.json",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     line = proc.stdout.readline().split()
     assert line and line[0] == "ready", line
     return proc, d, line[1], load_scenario("nominal", over)

@@ -33,8 +33,17 @@ def test_faults_are_counted_as_injected():
     """10 % loss, 2 % delay spikes of 5 ms, 3 % reordering, 3 % duplication at 1 kHz for 2 s."""
     proc, port = _server("--seed", "11", "--loss", "0.1", "--spike", "0.02", "--spike-ms", "5", "--reorder", "0.03",
                          "--duplicate", "0.03")  # fmt: skip
-    sc = load_scenario("nominal", {"duration": 2.0, "realtime": {
-        "safe_ramp_s": 0.05, "watchdog_periods": 50.0, "udp": {"late_after_s": 0.0025, "max_stale_s": 0.5}}})  # fmt: skip
+    sc = load_scenario(
+        "nominal",
+        {
+            "duration": 2.0,
+            "realtime": {
+                "safe_ramp_s": 0.05,
+                "watchdog_periods": 50.0,
+                "udp": {"late_after_s": 0.0025, "max_stale_s": 0.5},
+            },
+        },
+    )
     try:
         res = run_realtime(sc, f"udp://127.0.0.1:{port}", "ric-ismc-retuned")
     finally:
@@ -78,7 +87,9 @@ def test_a_stalled_law_makes_the_udp_twin_safe_within_two_periods():
         proc.terminate()
         proc.wait(30)
     srv = res.realtime["counters"]["server"]
-    assert res.realtime["stop_kind"] == "watchdog" and "no period completed for 2 periods" in res.realtime["stop_reason"]
+    assert (
+        res.realtime["stop_kind"] == "watchdog" and "no period completed for 2 periods" in res.realtime["stop_reason"]
+    )
     assert srv["safe_received"] > 0 and 0 < srv["safe_at_ns"] - stall[0] <= 2 * sc.Ts * 1e9
 
 

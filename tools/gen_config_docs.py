@@ -16,6 +16,7 @@ from ricsmc.disturbances import BallastConfig, SensorConfig, TorqueSteps, WindPa
 from ricsmc.laws import all_laws
 from ricsmc.laws.open_loop import OpenLoopConfig
 from ricsmc.plants import get_profile, profile_names
+from ricsmc.rt.config import RealtimeConfig
 from ricsmc.scenario import InitialConfig, Scenario, UncertaintyConfig
 from ricsmc.status import StatusConfig
 
@@ -31,6 +32,8 @@ SECTIONS = [
     ("[openloop]", OpenLoopConfig, "Schedule of the `open-loop` controller."),
     ("[status]", StatusConfig, "Thresholds of the run status: a finished run of a feedback law beyond any of them is "
      "`degraded` (docs/robustness.md)."),
+    ("[realtime]", RealtimeConfig, "The real-time loop (`ricsmc rt`): pacing, overrun policy, scheduling, safety, the "
+     "backends' wiring and scalings (docs/realtime.md)."),
 ]  # fmt: skip
 
 

@@ -20,8 +20,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ReplayReport", "replay_log", "replay_measurements", "first_difference", "MEASUREMENT_COLUMNS",
-           "is_realtime_log"]
+__all__ = [
+    "ReplayReport",
+    "replay_log",
+    "replay_measurements",
+    "first_difference",
+    "MEASUREMENT_COLUMNS",
+    "is_realtime_log",
+]
 
 #: columns --measurements needs
 MEASUREMENT_COLUMNS = ("t", "psi_meas", "phi_meas", "psi_ref", "dpsi_ref", "ddpsi_ref", "phi_ref", "dphi_ref",
@@ -200,7 +206,9 @@ def replay_measurements(path: str | Path, scenario: str | None = None, controlle
         report.differences[c] = {"max_abs": float(np.abs(d).max()) if d.size else 0.0,
                                  "rms": float(np.sqrt(np.mean(d * d))) if d.size else 0.0}  # fmt: skip
     if (mode[:n] == 1).any():
-        report.notes.append(f"{int((mode[:n] == 1).sum())} skipped period(s) (overrun policy skip): u held, no law step")
+        report.notes.append(
+            f"{int((mode[:n] == 1).sum())} skipped period(s) (overrun policy skip): u held, no law step"
+        )
     if n < t.size:
         report.notes.append(f"{t.size - n} last row(s) not replayed (safe stop, or no finite measurements)")
     return report

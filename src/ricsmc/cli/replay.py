@@ -34,8 +34,13 @@ def replay(
     ] = None,
     controller: Annotated[
         str | None,
-        typer.Option("--controller", "-c", metavar="NAME", help="replay the measurements through this controller "
-                     "(default: the log's); another law than the logged one reports the difference (exit 0)"),
+        typer.Option(
+            "--controller",
+            "-c",
+            metavar="NAME",
+            help="replay the measurements through this controller "
+            "(default: the log's); another law than the logged one reports the difference (exit 0)",
+        ),
     ] = None,
 ) -> None:
     """Re-run a simulated log from its embedded scenario, controller and seed and compare every column.

@@ -21,15 +21,20 @@ def _us(v: float) -> str:
 @app.command("rt")
 def rt(
     scenario: Annotated[str, typer.Argument(metavar="SCENARIO", hidden=True)],
-    backend: Annotated[str, typer.Option("--backend", "-b", metavar="BACKEND",
-                                         help="twin | udp://HOST:PORT | mf624[:/dev/uioN]")] = "twin",  # fmt: skip
-    controller: Annotated[str | None, typer.Option("--controller", "-c", metavar="NAME",
-                                                   help="controller name (default: the scenario's)")] = None,  # fmt: skip
-    duration: Annotated[float | None, typer.Option("--duration", metavar="S", help="run length [s] (default: the "
-                                                   "scenario's duration)")] = None,  # fmt: skip
+    backend: Annotated[
+        str, typer.Option("--backend", "-b", metavar="BACKEND", help="twin | udp://HOST:PORT | mf624[:/dev/uioN]")
+    ] = "twin",  # fmt: skip
+    controller: Annotated[
+        str | None, typer.Option("--controller", "-c", metavar="NAME", help="controller name (default: the scenario's)")
+    ] = None,  # fmt: skip
+    duration: Annotated[
+        float | None, typer.Option("--duration", metavar="S", help="run length [s] (default: the scenario's duration)")
+    ] = None,  # fmt: skip
     out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="output folder of the log")] = Path("out/rt"),
-    overrides: Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE",
-                                                        help="override a scenario key, e.g. --set realtime.overrun=late")] = None,  # fmt: skip
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", metavar="KEY=VALUE", help="override a scenario key, e.g. --set realtime.overrun=late"),
+    ] = None,  # fmt: skip
     force: Annotated[bool, typer.Option("--force", help="overwrite an existing log of the same run")] = False,
 ) -> None:
     """Run one scenario's controller in real time, log it with per-period timing, stop safely on any fault.
@@ -55,8 +60,11 @@ def rt(
     w, c, io = tm["wake_latency_ns"], tm["compute_ns"], tm["io_ns"]
     console.print(f"backend {escape(info['backend'])}: {tm['law_periods']} periods, overruns {tm['overruns']}, "
                   f"skipped {tm['skipped_periods']}", highlight=False)  # fmt: skip
-    console.print(f"wake latency [us] p50 {_us(w['p50'])} p99 {_us(w['p99'])} p99.9 {_us(w['p99.9'])} max "
-                  f"{_us(w['max'])}; compute p99 {_us(c['p99'])}; I/O p99 {_us(io['p99'])}", highlight=False)  # fmt: skip
+    console.print(
+        f"wake latency [us] p50 {_us(w['p50'])} p99 {_us(w['p99'])} p99.9 {_us(w['p99.9'])} max "
+        f"{_us(w['max'])}; compute p99 {_us(c['p99'])}; I/O p99 {_us(io['p99'])}",
+        highlight=False,
+    )
     for note in info["notes"]:
         console.print(f"note: {escape(note)}", highlight=False, soft_wrap=True)
     console.print(f"log: {escape(str(result.path))}", highlight=False, soft_wrap=True)

@@ -7,6 +7,7 @@ import signal
 from typing import Annotated, Any
 
 import typer
+
 from .._config import ConfigError
 from ._common import _fail, app, parse_overrides
 
@@ -28,17 +29,18 @@ def twin_server(
         "auto"
     ),
     max_s: Annotated[float | None, typer.Option("--max-s", help="stop after this many seconds")] = None,
-    overrides: Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help="override a scenario "
-                                                        "key")] = None,  # fmt: skip
+    overrides: Annotated[
+        list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help="override a scenario key")
+    ] = None,  # fmt: skip
 ) -> None:
     """Serve the twin over UDP with seeded fault injection; prints the port, and the counters on exit.
 
     The first line printed is `listening on udp://HOST:PORT`. SIGINT or SIGTERM stops the server; its last
     line is the JSON of its counters.
     """
+    from ..rt.server import Faults, TwinServer
     from ..scenario import load_scenario
     from ..sim.simulator import prepare
-    from ..rt.server import Faults, TwinServer
 
     try:
         sc = load_scenario(scenario, parse_overrides(overrides))
@@ -56,6 +58,7 @@ def twin_server(
 
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
+
     def ready() -> None:  # a plain line, flushed: scripts wait for it
         print(f"listening on udp://{host}:{server.port}", flush=True)
 

@@ -16,12 +16,27 @@ from ._common import _fail, app, console
 @app.command()
 def validate(
     log: Annotated[Path, typer.Argument(metavar="LOG", hidden=True)],
-    out: Annotated[Path | None, typer.Option("--out", "-o", metavar="DIR", help="folder of the figure and the JSON "
-                                             "(default: the log's folder)")] = None,  # fmt: skip
-    disturbances: Annotated[bool, typer.Option("--disturbances", help="add the scenario's external torques to the "
-                                               "twin (a twin's log; a rig's disturbances are real)")] = False,  # fmt: skip
-    window: Annotated[float, typer.Option("--window", metavar="S", help="restart the twin from the logged state "
-                                          "every S seconds (0: one open-loop run)")] = 0.0,  # fmt: skip
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", metavar="DIR", help="folder of the figure and the JSON (default: the log's folder)"
+        ),
+    ] = None,  # fmt: skip
+    disturbances: Annotated[
+        bool,
+        typer.Option(
+            "--disturbances",
+            help="add the scenario's external torques to the twin (a twin's log; a rig's disturbances are real)",
+        ),
+    ] = False,  # fmt: skip
+    window: Annotated[
+        float,
+        typer.Option(
+            "--window",
+            metavar="S",
+            help="restart the twin from the logged state every S seconds (0: one open-loop run)",
+        ),
+    ] = 0.0,  # fmt: skip
 ) -> None:
     """Simulate the twin open-loop on a log's inputs from its initial state; print the fit per channel.
 

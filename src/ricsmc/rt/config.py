@@ -39,7 +39,11 @@ class Mf624Config:
     sysfs_root: str = param("/sys/class/uio", doc="folder holding uioN/name and uioN/maps (the emulator makes one)")
     dac_channels: tuple[int, int, int] = param((0, 1, 2), "", -1, 7, "DA channel of u1, u2, u3 (-1: not wired)")
     volts_per_mu: tuple[float, float, float] = param(
-        (10.0, 10.0, 10.0), "V/MU", -10.0, 10.0, "output scale: V = volts_per_mu * u (model_facts: 1 MU = 10 V)",
+        (10.0, 10.0, 10.0),
+        "V/MU",
+        -10.0,
+        10.0,
+        "output scale: V = volts_per_mu * u (model_facts: 1 MU = 10 V)",
         estimate=True,
     )
     irc_channels: tuple[int, int] = param((0, 1), "", 0, 3, "IRC counter of the elevation and azimuth encoders")
@@ -48,8 +52,12 @@ class Mf624Config:
     )
     angle_sign: tuple[float, float] = param((1.0, 1.0), "", -1.0, 1.0, "direction of each encoder (+1 or -1)")
     angle_offset_deg: tuple[float, float] = param(
-        (-45.0, 0.0), "deg", -360.0, 360.0,
-        "user-frame angle at count 0 (counters are reset at start: CE 150 at rest on the lower stop)", estimate=True,
+        (-45.0, 0.0),
+        "deg",
+        -360.0,
+        360.0,
+        "user-frame angle at count 0 (counters are reset at start: CE 150 at rest on the lower stop)",
+        estimate=True,
     )
     dout_run: int = param(0, "", 0, 255, "digital output byte written while running (e.g. an amplifier enable)")
     dout_safe: int = param(0, "", 0, 255, "digital output byte written on a safe stop and on close")
@@ -90,7 +98,8 @@ class RealtimeConfig:
     )  # fmt: skip
     max_overruns: int = param(5, "", 1, 1_000_000, "consecutive overruns that stop the run (overrun = stop)")
     scheduling: str = param(
-        "auto", doc="SCHED_FIFO, mlockall, CPU pinning: try (auto), skip (off), or refuse to run without (require)",
+        "auto",
+        doc="SCHED_FIFO, mlockall, CPU pinning: try (auto), skip (off), or refuse to run without (require)",
         choices=("auto", "off", "require"),
     )
     priority: int = param(80, "", 1, 99, "SCHED_FIFO priority of the loop (the watchdog takes one more)")

@@ -39,7 +39,7 @@ from . import system
 from .backends import Backend, BackendError, open_spec
 from .logger import MODE_LAW, MODE_SAFE, MODE_SKIPPED, LogRing, RtResult, rt_result
 from .safety import Envelope, ramp_value
-from .timing import TIMING_COLUMNS, SimClock, WallClock, summarize
+from .timing import TIMING_COLUMNS, WallClock, summarize
 from .watchdog import ARMED, DONE, TRIP_NOW, TRIP_T, TRIPPED, start_watchdog
 
 __all__ = ["run_realtime", "RtResult", "STOP_KINDS"]

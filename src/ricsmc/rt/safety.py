@@ -61,8 +61,10 @@ class Envelope:
             for i, name in ((0, "psi"), (1, "phi")):
                 rate = (float(y[i]) - self.hist[j, i]) / self.dt
                 if abs(rate) > self.rate_max[i]:
-                    return (f"measured d{name}/dt = {math.degrees(rate):.1f} deg/s beyond "
-                            f"{math.degrees(self.rate_max[i]):.1f} deg/s (realtime.envelope.max_rate_deg_s)")  # fmt: skip
+                    return (
+                        f"measured d{name}/dt = {math.degrees(rate):.1f} deg/s beyond "
+                        f"{math.degrees(self.rate_max[i]):.1f} deg/s (realtime.envelope.max_rate_deg_s)"
+                    )
         self.hist[j, 0] = y[0]
         self.hist[j, 1] = y[1]
         self.n += 1

@@ -76,7 +76,7 @@ class Mf624Card:
 
     def init(self, dout: int) -> None:
         """Encoder init, DAC init (model_facts §5), DOUT."""
-        for i, v in enumerate(R.IRC_INIT):
+        for v in R.IRC_INIT:
             self._w(self.ircctrl, "IRCCTRL", v)
         for ch in range(8):
             self._w(self.da[ch], f"DA{ch}", R.DAC_ZERO)
@@ -186,8 +186,13 @@ class Mf624Backend(Backend):
                 self.maps = None
 
     def watchdog_action(self) -> dict[str, Any]:
-        return {"kind": "mf624", "device": self.device or find_device(self.cfg.sysfs_root),
-                "sysfs_root": self.cfg.sysfs_root, "dac": self.channels, "dout_safe": self.cfg.dout_safe}
+        return {
+            "kind": "mf624",
+            "device": self.device or find_device(self.cfg.sysfs_root),
+            "sysfs_root": self.cfg.sysfs_root,
+            "dac": self.channels,
+            "dout_safe": self.cfg.dout_safe,
+        }
 
     def counters(self) -> dict[str, Any]:
         return {"counts": list(self.acc)}

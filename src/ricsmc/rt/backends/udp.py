@@ -93,10 +93,12 @@ class UdpBackend(Backend):
                     break
                 if time.monotonic() > t_end:
                     raise TimeoutError
-        except (TimeoutError, socket.timeout):
+        except TimeoutError:
             s.close()
-            raise BackendError(f"no answer from the twin server at {self.describe()} within "
-                               f"{self.cfg.connect_timeout_s:g} s (is `ricsmc twin-server` running?)") from None
+            raise BackendError(
+                f"no answer from the twin server at {self.describe()} within "
+                f"{self.cfg.connect_timeout_s:g} s (is `ricsmc twin-server` running?)"
+            ) from None
         except OSError as exc:
             s.close()
             raise BackendError(f"twin server at {self.describe()}: {exc}") from None
@@ -199,7 +201,7 @@ class UdpBackend(Backend):
             while time.monotonic() < t_end:  # the held datagrams, then the server's counters
                 try:
                     n, anc, _f, _a = s.recvmsg_into([self.view], 64)
-                except (TimeoutError, socket.timeout):
+                except TimeoutError:
                     continue
                 kind = P.HEADER.unpack_from(self.buf)[2]
                 if kind == P.STATS:
@@ -226,8 +228,11 @@ class UdpBackend(Backend):
         out = dict(self.c)
         if self.ages:
             a = np.asarray(self.ages)
-            out["age_p50_s"], out["age_p99_s"], out["age_max_s"] = (float(np.percentile(a, 50)),
-                                                                     float(np.percentile(a, 99)), float(a.max()))
+            out["age_p50_s"], out["age_p99_s"], out["age_max_s"] = (
+                float(np.percentile(a, 50)),
+                float(np.percentile(a, 99)),
+                float(a.max()),
+            )
         out["late_ages_s"] = list(self.late_ages)
         out["server"] = self.server_stats
         return out
