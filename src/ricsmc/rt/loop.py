@@ -22,6 +22,7 @@ import dataclasses
 import math
 import os
 import signal
+import sys
 import threading
 import time
 from pathlib import Path
@@ -205,6 +206,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
     t_start = time.time()
     k = 0
     ran = 0
+    blocks = [0]  # net growth of the interpreter's allocated blocks over the periods (a completed run)
 
     def on_signal(signum: int, _frame: Any) -> None:
         signals.append(signum)
@@ -258,6 +260,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
         shift = 0
         consecutive = 0
         policy = cfg.overrun
+        blocks0 = sys.getallocatedblocks()
         while k < n:
             deadline = t0 + k * ts_ns + shift
             j = refs.row(k)  # a new chunk of references is made here, before the sleep
@@ -328,6 +331,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
                                     f"(realtime.max_overruns = {cfg.max_overruns})")  # fmt: skip
             else:
                 consecutive = 0
+        blocks[0] = sys.getallocatedblocks() - blocks0
     except _Stop as exc:
         stop_kind, stop_reason = exc.kind, exc.reason
         _safe_stop(exc.ramp, be, clock, run, cfg, u, y, xs, diag, put_row, fill_state, hb, k, ts_ns, signals, notes)
@@ -358,6 +362,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
         backend=be.describe(), overrun_policy=cfg.overrun, scheduling=grants_summary, notes=notes,
         watchdog=wd_info, counters=be.counters(), clock="simulated" if simulated else "monotonic",
         started_at=t_start, log_rows_dropped=ring.dropped, writer_errors=ring.errors, periods_run=ran,
+        allocated_blocks_growth=blocks[0],
     )  # fmt: skip
     if final is not None:
         result.path = write_log(result, final, fmt)

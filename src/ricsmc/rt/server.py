@@ -1,8 +1,9 @@
 """``ricsmc twin-server``: the compiled twin as a rig on the (loopback) network, with seeded fault injection.
 
 The server waits for a HELLO (:mod:`ricsmc.rt.protocol`), then runs a fresh twin of its scenario on its own
-absolute schedule: every sample time it applies the newest command received (zero-order hold, like a rig
-whose outputs are latched), integrates the period, samples the encoders and sends a MEAS datagram. Faults
+absolute schedule: every sample time it integrates the last period with the newest command received
+(zero-order hold, like a rig whose outputs are latched), samples the encoders and sends a MEAS datagram.
+Between two sample times it takes datagrams as they arrive: a SAFE zeroes the inputs at once. Faults
 act on the MEAS stream and are drawn from a seeded generator, so a test knows what was injected:
 
 * ``loss``: the datagram is not sent;
@@ -21,6 +22,7 @@ from __future__ import annotations
 import ipaddress
 import json
 import math
+import select
 import socket
 import time
 from dataclasses import dataclass
@@ -238,6 +240,12 @@ class TwinServer:
             if deadline < clock.now() - 10 * ts_ns:  # far behind (the process was stopped): re-anchor
                 t0, i = clock.now(), 0
                 deadline = t0
+            while True:  # wait for the deadline, taking datagrams as they come (a SAFE acts on arrival)
+                wait = deadline - clock.now() - clock.spin_ns
+                if wait <= 0:
+                    break
+                if select.select([self.sock], [], [], wait * 1e-9)[0]:
+                    self._drain()
             clock.sleep_until(deadline)
             lag = clock.now() - deadline
             if lag > self.counters.get("max_tick_lag_ns", 0):

@@ -198,6 +198,8 @@ class UdpBackend(Backend):
             s.sendto(P.header(P.BYE, 0, time.time_ns()), self.addr)
             t_end = time.monotonic() + 3.0
             s.settimeout(0.05)
+            big = bytearray(65536)  # STATS may be longer than a MEAS buffer
+            self.buf, self.view = big, memoryview(big)
             while time.monotonic() < t_end:  # the held datagrams, then the server's counters
                 try:
                     n, anc, _f, _a = s.recvmsg_into([self.view], 64)
