@@ -50,7 +50,8 @@ class UdpBackend(Backend):
         self.c = {"received": 0, "duplicated": 0, "reordered": 0, "late": 0, "lost": 0, "held_periods": 0,
                   "stale_max_s": 0.0}  # fmt: skip
         self.server_stats: dict[str, Any] = {}
-        self.ages: list[float] = []
+        self.ages = np.zeros(200_000)
+        self.n_ages = 0
         self.late_ages: list[float] = []  # ages of the late datagrams [s] (the first 1000)
 
     def describe(self) -> str:
@@ -125,8 +126,9 @@ class UdpBackend(Backend):
             c["late"] += 1
             if len(self.late_ages) < 1000:
                 self.late_ages.append(round(age * 1e-9, 6))
-        if len(self.ages) < 200_000:
-            self.ages.append(age * 1e-9)
+        if self.n_ages < self.ages.size:  # preallocated: no list growth per datagram
+            self.ages[self.n_ages] = age * 1e-9
+            self.n_ages += 1
         if seq < self.max_seq:
             c["reordered"] += 1
             return
@@ -228,8 +230,8 @@ class UdpBackend(Backend):
 
     def counters(self) -> dict[str, Any]:
         out = dict(self.c)
-        if self.ages:
-            a = np.asarray(self.ages)
+        if self.n_ages:
+            a = self.ages[: self.n_ages]
             out["age_p50_s"], out["age_p99_s"], out["age_max_s"] = (
                 float(np.percentile(a, 50)),
                 float(np.percentile(a, 99)),
