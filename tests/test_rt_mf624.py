@@ -210,3 +210,14 @@ def test_a_stalled_law_drives_the_card_to_0v_within_two_periods(tmp_path):
     t_zero = min(t for t, c_, c in h["history"] if c_ == ch and c == 0x2000 and t > stall[0])
     assert t_zero - stall[0] <= 2 * sc.Ts * 1e9
     assert h["outputs"] == [0x2000] * 8 and not h["gpioc"] & R.DACEN
+
+
+def test_emergency_stop_input_fails_the_read(card):
+    be, sc = _backend(card, estop_din_bit=3)
+    be.open(None, SimClock())
+    y = np.zeros(2)
+    be.read(0, y)
+    card.dio.value = 1 << 3  # the switch pulls DIN3 high (DIN and DOUT share the register on the card)
+    with pytest.raises(BackendError, match=r"emergency-stop input DIN3 is set \(realtime.mf624.estop_din_bit\)"):
+        be.read(1, y)
+    be.close()
