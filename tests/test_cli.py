@@ -68,43 +68,56 @@ def test_parse_overrides_nested_and_typed() -> None:
     }
 
 
-def test_paper_study_on_short_nominal_runs(tmp_path) -> None:
-    from ricsmc.report.study import run_paper_study
+def _tiny_section(configs: dict[str, tuple[str, str]] | None = None):
+    """The TRMS hover scenario with its retuned presets: a study small enough for a unit test (no map: the map
+    is of the CE 150)."""
+    from ricsmc.report.inputs import Section
 
-    events: list[str] = []
-    out = run_paper_study(
-        tmp_path,
-        progress=events.append,
-        log_every=5,
-        duration_scale=0.02,
-        scenarios=("nominal",),
-        configs={"paper-literal": ("ric-ismc", "dob-smc")},
-    )
-    names = {p.name for p in tmp_path.iterdir()}
+    return Section(name="trms", title="TRMS", profile="trms-33-220",
+                   configs=configs or {"retuned": ("ric-ismc-retuned", "dob-smc-retuned")}, scenarios=("trms-hover",),
+                   ensembles=("trms-hover",), sim="trms-hover", loop_psi_deg=(0.0,))  # fmt: skip
+
+
+def test_paper_command_writes_the_study_and_shows_units_and_intervals(tmp_path, monkeypatch) -> None:
+    """Oracle: the documented study layout (docs/logs.md) and the terminal tables: unit headers in brackets are
+    printed (not swallowed as rich markup), the claims table shows intervals and verdicts; a second call with
+    another seed count is refused (exit 2) naming the field and --force."""
+    import ricsmc.report.study as study
+    from ricsmc.cli._common import console
+
+    monkeypatch.setattr(study, "paper_sections", lambda trms=True: (_tiny_section(),))
+    monkeypatch.setattr(console, "width", 200)  # CliRunner's 80 columns would wrap the headers
+    out = tmp_path / "p"
+    args = ["paper", "--out", str(out), "--seeds", "2", "--workers", "1", "--duration-scale", "0.05"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
     for f in (
-        "fig08_elevation_paper-literal.png",
-        "fig09_azimuth_paper-literal.png",
-        "fig10_elevation_error_paper-literal.png",
-        "fig11_azimuth_error_paper-literal.png",
-        "fig12_inputs_paper-literal.png",
         "metrics.csv",
         "claims.csv",
+        "steps.csv",
+        "ensembles.csv",
+        "loops.csv",
         "report.html",
         "run.log",
+        "fig08_elevation_retuned.png",
+        "bands_trms-hover_retuned.png",
+        "bode_retuned.png",
+        "logs/study.json",
+        "logs/loops.json",
+        "logs/trms-hover__ric-ismc-retuned.parquet",
+        "logs/ensembles/trms-hover__dob-smc-retuned.parquet",
+        "logs/ensembles/trms-hover__dob-smc-retuned/trms-hover__dob-smc-retuned__seed101.parquet",
     ):
-        assert f in names
-    assert (tmp_path / "logs" / "nominal__ric-ismc.parquet").is_file()
-    assert (tmp_path / "logs" / "study.json").is_file()
-    with (tmp_path / "metrics.csv").open() as fh:
-        header = next(csv.reader(fh))
-    assert header[: len(METRIC_COLUMNS)] == list(METRIC_COLUMNS)
-    assert len(out.rows) == 4
-    assert {f["reproduces"] for f in out.findings} <= {"yes", "no", "partly"}
-    html = out.report.read_text()
-    assert "Claims" in html and 'src="fig08_elevation_paper-literal.png"' in html
-    log = out.run_log.read_text()
-    assert "start nominal / dob-smc" in log and "study finished" in log
-    assert events[0].startswith("start") and events[-1] == "report written"
+        assert (out / f).is_file(), f
+    with (out / "metrics.csv").open() as fh:
+        assert next(csv.reader(fh))[: len(METRIC_COLUMNS)] == list(METRIC_COLUMNS)
+    assert "max|e| [rad]" in res.output and "IAE [rad s]" in res.output
+    assert "claims over seeds" in res.output and "Wilson" in res.output and "wall time: run phase" in res.output
+    log = (out / "run.log").read_text()
+    assert "start trms-hover / dob-smc-retuned" in log and "study finished" in log
+    again = runner.invoke(app, [*args[:4], "3", *args[5:]])
+    assert again.exit_code == 2
+    assert "different study (seeds" in again.output and "--force" in again.output
 
 
 def test_paper_study_unknown_controller_fails_before_running(tmp_path) -> None:
@@ -112,7 +125,7 @@ def test_paper_study_unknown_controller_fails_before_running(tmp_path) -> None:
     from ricsmc.report.study import run_paper_study
 
     with pytest.raises(ConfigError, match="nope"):
-        run_paper_study(tmp_path, scenarios=("nominal",), configs={"x": ("nope", "dob-smc")})
+        run_paper_study(tmp_path, sections=[_tiny_section({"x": ("nope", "dob-smc-retuned")})])
     assert "configuration error" in (tmp_path / "run.log").read_text()
     assert not (tmp_path / "logs").exists()
 

@@ -6,6 +6,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -24,70 +25,160 @@ substeps = 1
 [plant]
 T1 = 0.003
 """
-CONFIGS = {"paper-literal": ("ric-ismc", "dob-smc")}
+SIM_TOML = """
+base = "nominal"
+name = "tsim"
+duration = 3.0
+[uncertainty]
+mode = "worst"
+level = 0.3
+[reference.psi]
+kind = "steps"
+times = [0.0, 1.0]
+values_deg = [0.0, 10.0]
+smoothing = 2.0
+[reference.phi]
+kind = "steps"
+times = [0.0, 1.0]
+values_deg = [0.0, 20.0]
+smoothing = 2.0
+"""
+# the ballast test shortened: move at 2 s of 4 s, one step at 0.5 s
+BAL_TOML = """
+base = "paper-ballast-robust"
+name = "tbal"
+duration = 4.0
+[ballast]
+move_time = 2.0
+[reference.psi]
+kind = "steps"
+times = [0.0, 0.5]
+values_deg = [0.0, 10.0]
+smoothing = 2.0
+[reference.phi]
+kind = "steps"
+times = [0.0, 0.5]
+values_deg = [0.0, 20.0]
+smoothing = 2.0
+"""
+PAIR = ("ric-ismc-tuned", "dob-smc-tuned")
+
+
+def _section(tmp_path: Path, stiff: bool = True):
+    from ricsmc.report.inputs import Section
+
+    paths = {}
+    stiff_short = STIFF_TOML.replace("duration = 50.0", "duration = 11.0")  # diverges at the 10 s step
+    for name, text in (("tsim", SIM_TOML), ("tbal", BAL_TOML), ("stiff", stiff_short)):
+        paths[name] = tmp_path / f"{name}.toml"
+        paths[name].write_text(text)
+    scen = (str(paths["tsim"]), str(paths["tbal"])) + ((str(paths["stiff"]),) if stiff else ())
+    return Section(name="t", title="test section", profile="ce150", configs={"tuned": PAIR}, scenarios=scen,
+                   ensembles=scen, sim=scen[0], ballast=scen[1], loop_psi_deg=(0.0,))  # fmt: skip
 
 
 def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make every entry point into the simulator raise."""
+    """Make every entry point into the simulator, the ensembles, the loop analysis and the map raise."""
+    import importlib
+
     import ricsmc
     import ricsmc.report.study
+    import ricsmc.sim.ensemble
     import ricsmc.sim.simulator as simulator
+
+    loop = importlib.import_module("ricsmc.analysis.loop")  # the package re-exports functions of these names
+    paper_map = importlib.import_module("ricsmc.analysis.paper_map")
 
     def boom(*_args: object, **_kw: object) -> None:
         raise AssertionError("the report phase must not simulate")
 
     for name in ("execute", "simulate", "prepare"):
         monkeypatch.setattr(simulator, name, boom)
-    monkeypatch.setattr(ricsmc, "simulate", boom)
-    monkeypatch.setattr(ricsmc.report.study, "simulate", boom)
+    for mod, name in ((ricsmc, "simulate"), (ricsmc, "simulate_many"), (ricsmc.report.study, "simulate"),
+                      (ricsmc.report.study, "simulate_many"), (ricsmc.sim.ensemble, "simulate_many"),
+                      (loop, "loop_analysis"), (paper_map, "paper_map"), (paper_map, "run_point")):  # fmt: skip
+        monkeypatch.setattr(mod, name, boom)
 
 
-def test_report_from_the_logs_of_a_study_matches_the_study_and_does_not_simulate(tmp_path, monkeypatch) -> None:
-    """Oracles: (1) the study's own metrics.csv, claims.csv and figure plan, byte for byte; (2) the metrics
-    of the results as simulated in memory (compiled accumulator, before the log round trip); (3) the
-    status and message of the diverged runs as simulated. The simulator raises during the report phase."""
+CSVS = ("metrics.csv", "claims.csv", "steps.csv", "ensembles.csv", "loops.csv")
+
+
+def test_report_from_the_files_of_a_study_matches_the_study_and_does_not_simulate(tmp_path, monkeypatch) -> None:
+    """Oracles: (1) the study's own CSVs, byte for byte, and its figure plan; (2) the metrics of the results as
+    simulated in memory (compiled accumulator, before the log round trip); (3) numpy medians of the ensemble
+    tables for the claims' medians; (4) the diverging scenario (an RK4 step beyond its stability limit) gives
+    runs that do not finish and an absolute claim of 0 %; (5) the zoom log's documented window and full rate.
+    The simulator, the ensembles, the loop analysis and the map raise during the report phase."""
     from ricsmc.metrics import compute_metrics
     from ricsmc.report.build import write_metrics_csv
-    from ricsmc.report.study import run_paper_study
+    from ricsmc.report.claims import CLAIM_COLUMNS
+    from ricsmc.report.study import SEED_BASE, run_paper_study
+    from ricsmc.sim.ensemble import EnsembleResult
 
-    stiff = tmp_path / "stiff.toml"
-    stiff.write_text(STIFF_TOML)
     study, rebuilt = tmp_path / "study", tmp_path / "rebuilt"
-    out = run_paper_study(study, duration_scale=0.02, scenarios=("nominal", str(stiff)), configs=CONFIGS)
+    out = run_paper_study(study, seeds=3, workers=1, sections=[_section(tmp_path)], map_quick=True)
     plan = json.loads((study / "logs" / "study.json").read_text())
-    assert plan["angles_from"] == "nominal" and plan["errors_from"] == "stiff"
+    assert plan["format"] == "ricsmc.study/2" and plan["seeds"] == [SEED_BASE, SEED_BASE + 1, SEED_BASE + 2]
+    assert [e["table"] for e in plan["ensembles"]][:2] == [f"ensembles/tsim__{c}.parquet" for c in PAIR]
 
     _forbid_simulation(monkeypatch)
     res = runner.invoke(app, ["report", str(study), "--out", str(rebuilt)])
     assert res.exit_code == 0, res.output
-
-    for name in ("metrics.csv", "claims.csv"):
+    for name in CSVS:
         assert (rebuilt / name).read_bytes() == (study / name).read_bytes(), name
-    with (rebuilt / "claims.csv").open() as fh:
-        claims = [dict(r) for r in csv.DictReader(fh)]
-    assert claims == out.findings and len(claims) == 6
     for f in out.figures:
         assert (rebuilt / f["file"]).stat().st_size > 1000, f["file"]
     html = (rebuilt / "report.html").read_text()
-    assert [f["title"] for f in out.figures] == [
-        "Elevation, nominal, paper-literal",
-        "Azimuth, nominal, paper-literal",
-        "Elevation error, stiff, paper-literal",
-        "Azimuth error, stiff, paper-literal",
-        "Inputs, stiff, paper-literal",
-    ]
     for f in out.figures:
-        assert f"<h3>{f['title']}</h3>" in html
+        assert f"<h4>{f['title']}</h4>" in html
+    assert "<details><summary>Raw configuration" in html and (rebuilt / "map_paper_map.png").is_file()
 
     in_memory = [row for r in out.results.values() for row in compute_metrics(r)]
     expected = write_metrics_csv(tmp_path / "in_memory.csv", in_memory)
     assert (rebuilt / "metrics.csv").read_bytes() == expected.read_bytes()
 
-    ric = out.results[("stiff", "ric-ismc")]
-    assert ric.status == "diverged" and ric.t.size < 10  # logged every 10th period
-    fig10 = next(c for c in claims if "(Fig. 10)" in c["claim"])
-    assert fig10["reproduces"] == "no"
-    assert fig10["evidence"] == f"ric-ismc did not finish on stiff: {ric.message}"
+    with (rebuilt / "claims.csv").open() as fh:
+        reader = csv.DictReader(fh)
+        assert tuple(reader.fieldnames or ()) == CLAIM_COLUMNS
+        claims = list(reader)
+    ens = EnsembleResult.read_parquet(study / "logs" / "ensembles" / "tsim__ric-ismc-tuned.parquet")
+    iae = next(c for c in claims if c["scenario"] == "tsim" and c["metric"] == "iae" and c["axis"] == "phi")
+    assert float(iae["median_ric"]) == pytest.approx(float(np.median(ens.column("iae", "phi"))))
+    assert int(iae["n"]) == 3 and iae["window"] == "whole [0, 3] s"
+    window = [c for c in claims if c["metric"] == "after_ballast.iae"]
+    assert len(window) == 2 and {c["window"] for c in window} == {"after_ballast [2, 4] s"}
+    stiff = [c for c in claims if c["scenario"] == "stiff"]
+    assert stiff and all(c["verdict"] == "no" and c["failed"] == "3" for c in stiff)  # absolute rows only
+    assert {float(c["median_ric" if "RIC-ISMC" in c["claim"] else "median_dob"]) for c in stiff} == {0.0}
+    assert {r.status for (s, _), r in out.results.items() if s == "stiff"} == {"diverged"}
+
+    zoom = out.results  # detailed runs; the zoom logs are read back by the report
+    from ricsmc.report.inputs import load_log
+
+    z = load_log(study / "logs" / "zoom" / "tbal__ric-ismc-tuned__zoom.parquet")
+    assert z.t[0] == pytest.approx(0.0) and z.t[-1] == pytest.approx(4.0 - 0.001) and z.log_every == 1
+    assert np.allclose(np.diff(z.t), 0.001) and ("tbal", "ric-ismc-tuned") in zoom
+
+
+def test_a_study_folder_is_resumed_with_the_same_plan_and_refused_with_another(tmp_path, monkeypatch) -> None:
+    """Oracle: the documented resume rule. The same plan reuses every file (the simulator raises the second
+    time); another seed count is refused naming the field; force replaces the study."""
+    from ricsmc import ConfigError
+    from ricsmc.report.study import run_study
+
+    sec = _section(tmp_path, stiff=False)
+    kw = {"seeds": 2, "workers": 1, "sections": [sec], "map_quick": None, "loops": False, "duration_scale": 0.5}
+    run_study(tmp_path / "s", **kw)
+    with monkeypatch.context() as m:
+        _forbid_simulation(m)
+        events: list[str] = []
+        again = run_study(tmp_path / "s", events.append, **kw)
+        assert not again.runs and all(e.startswith("reused") for e in events) and len(events) == 10
+        with pytest.raises(ConfigError, match=r"different study \(seeds"):
+            run_study(tmp_path / "s", **{**kw, "seeds": 3})
+    done = run_study(tmp_path / "s", **{**kw, "seeds": 3}, force=True)
+    assert len(done.plan.seeds) == 3 and len(done.runs) == 6
+    assert "configuration error" in (tmp_path / "s" / "run.log").read_text()
 
 
 def test_report_of_a_plain_folder_groups_by_scenario_and_marks_a_diverged_run(tmp_path) -> None:
@@ -165,19 +256,42 @@ def _missing_columns(d: Path, good: Path) -> str:
     return "cut.parquet: log is missing columns: u1, x_dpsi"
 
 
-def _plan_lists_missing_log(d: Path, good: Path) -> str:
+def _plan(d: Path, good: Path, **changes: object) -> None:
+    from ricsmc.report.inputs import RunEntry, Section, StudyPlan
+
+    sec = Section(name="s", title="", profile="ce150", configs={"c": ("ric-ismc", "dob-smc")}, scenarios=("nominal",),
+                  ensembles=(), sim="nominal")  # fmt: skip
+    runs = tuple(RunEntry("nominal", c, f"nominal__{c}.parquet") for c in ("ric-ismc", "dob-smc"))
     (d / "logs").mkdir()
-    runs = [{"scenario": "nominal", "controller": c, "log": f"nominal__{c}.parquet"} for c in ("ric-ismc", "dob-smc")]
-    plan = {
-        "format": "ricsmc.study/1", "scenarios": ["nominal"], "configs": {"c": ["ric-ismc", "dob-smc"]},
-        "angles_from": "nominal", "errors_from": "nominal", "runs": runs,
-    }  # fmt: skip
-    (d / "logs" / "study.json").write_text(json.dumps(plan))
+    doc = {**StudyPlan("t", (sec,), runs).as_dict(), **changes}
+    (d / "logs" / "study.json").write_text(json.dumps(doc))
     (d / "logs" / good.name).write_bytes(good.read_bytes())
+
+
+def _plan_lists_missing_log(d: Path, good: Path) -> str:
+    _plan(d, good)
     return "nominal__dob-smc.parquet: log of run nominal / dob-smc listed in"
 
 
-BAD_FOLDERS = [_empty, _not_parquet, _foreign_parquet, _missing_columns, _plan_lists_missing_log]
+def _plan_of_the_first_format(d: Path, good: Path) -> str:
+    _plan(d, good, format="ricsmc.study/1")
+    return "study plan format must be 'ricsmc.study/2', got 'ricsmc.study/1' (written before the seeded study"
+
+
+def _plan_with_a_bad_field(d: Path, good: Path) -> str:
+    _plan(d, good, seeds=[1, "x"])
+    return "study.json: study plan field 'seeds' must be a list of integers"
+
+
+BAD_FOLDERS = [
+    _empty,
+    _not_parquet,
+    _foreign_parquet,
+    _missing_columns,
+    _plan_lists_missing_log,
+    _plan_of_the_first_format,
+    _plan_with_a_bad_field,
+]
 
 
 @pytest.mark.parametrize("make", BAD_FOLDERS, ids=lambda f: f.__name__)
@@ -199,3 +313,30 @@ def test_report_of_a_missing_folder_exits_2(tmp_path) -> None:
     res = runner.invoke(app, ["report", str(tmp_path / "nope")])
     assert res.exit_code == 2
     assert f"{tmp_path / 'nope'}: no such folder" in res.output
+
+
+def test_the_trms_section_uses_a_tuned_trms_pair_only_when_the_trms_scenarios_define_one(monkeypatch) -> None:
+    """Oracle: the documented choice. Today the TRMS scenarios define no tuned pair (the CE 150 presets of that
+    name are inherited): the retuned TRMS presets, said so in the notes. A scenario that redefines both tuned
+    presets gets them."""
+    import dataclasses
+
+    import ricsmc.report.study as study
+    from ricsmc.scenario import load_scenario
+
+    sec = study.trms_section()
+    assert sec.configs == {"retuned": ("ric-ismc-retuned", "dob-smc-retuned")}
+    assert any("no tuned TRMS pair" in n for n in sec.notes)
+
+    def with_tuned(name, overrides=None):
+        sc = load_scenario(name, overrides)
+        if name != "trms-paper-sim":
+            return sc
+        ctrls = tuple((n, dataclasses.replace(c, Lambda=(0.5, 0.5)) if n.endswith("-tuned") else c)
+                      for n, c in sc.controllers)  # fmt: skip
+        return dataclasses.replace(sc, controllers=ctrls)
+
+    monkeypatch.setattr(study, "load_scenario", with_tuned)
+    sec = study.trms_section()
+    assert sec.configs == {"tuned": ("ric-ismc-tuned", "dob-smc-tuned")}
+    assert any("TRMS tuned pair" in n for n in sec.notes)

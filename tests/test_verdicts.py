@@ -84,3 +84,23 @@ def test_wilson_interval():
     """Oracle: closed form: 9 of 10 true gives p = 0.9 and the Wilson 95 % interval [0.596, 0.982]."""
     p, lo, hi = fraction_true([True] * 9 + [False])
     assert p == 0.9 and lo == pytest.approx(0.5958, abs=1e-3) and hi == pytest.approx(0.9821, abs=1e-3)
+
+
+def test_worst_mode_counts_a_failed_run_as_plus_infinity():
+    """Oracle: the documented rule of nonfinite="worst" on single pairs (a failure is +inf, two failures tie) and
+    on a set where every finite pair favours A but most of A's runs failed (median +inf: no)."""
+    nan, inf = math.nan, math.inf
+    assert compare_paired([nan], [1.0], nonfinite="worst").verdict == "no"
+    won = compare_paired([1.0], [inf], nonfinite="worst")
+    assert won.verdict == "yes" and won.diff == -inf and won.median_b == inf and won.n_nonfinite == 1
+    both = compare_paired([nan], [nan], nonfinite="worst")
+    assert both.diff == 0.0 and both.verdict == "tie" and both.n == 1
+    a = 0.5 * B.copy()
+    a[: int(0.8 * B.size)] = nan
+    c = compare_paired(a, B, nonfinite="worst")
+    assert c.verdict == "no" and c.lo == inf and c.n == B.size and c.n_nonfinite == int(0.8 * B.size)
+    assert c.margin == pytest.approx(0.05 * np.median(B))  # from B's finite values
+    # finite data: the same result as the default mode
+    assert compare_paired(0.8 * B, B, nonfinite="worst") == compare_paired(0.8 * B, B)
+    with pytest.raises(ValueError, match="nonfinite must be"):
+        compare_paired([1.0], [1.0], nonfinite="drop")

@@ -109,23 +109,45 @@ _SHOW = (
 
 
 def _metrics_table(rows: list[dict[str, Any]], title: str, with_run: bool = False) -> Table:
+    """Metrics rows as a rich table; headers escaped so that the units in brackets are not read as markup."""
     table = Table(title=title)
     keys = (("scenario", "scenario"), ("controller", "controller")) if with_run else ()
     for _, head in keys:
         table.add_column(head, overflow="fold")
     table.add_column("axis")
     for _, head in _SHOW:
-        table.add_column(head, justify="right")
+        table.add_column(escape(head), justify="right")
     for r in rows:
-        table.add_row(*(str(r[k]) for k, _ in keys), str(r["axis"]), *(_num(r.get(k, "")) for k, _ in _SHOW))
+        table.add_row(*(escape(str(r[k])) for k, _ in keys), str(r["axis"]), *(_num(r.get(k, "")) for k, _ in _SHOW))
     return table
 
 
-def _claims_table(findings: list[dict[str, str]]) -> Table:
-    colour = {"yes": "green", "no": "red", "partly": "yellow"}
-    table = Table(title="claims")
-    table.add_column("claim")
-    table.add_column("reproduces")
-    for f in findings:
-        table.add_row(escape(f["claim"]), f"[{colour.get(f['reproduces'], 'white')}]{f['reproduces']}[/]")
+_VERDICT_COLOUR = {"yes": "green", "no": "red", "tie": "white", "inconclusive": "yellow", "partly": "yellow"}
+
+
+def _claims_table(claims: list[dict[str, Any]], title: str = "claims over seeds") -> Table:
+    """Claim rows of a study (ricsmc.report.claims) in display units: the medians, the interval of the paired
+    difference (or the Wilson interval of an absolute claim) and the verdict, with the pairs that failed."""
+    from ..report.html import display_unit, display_value
+
+    n = sorted({int(r["n"]) for r in claims})
+    table = Table(title=f"{title} (n = {', '.join(map(str, n))} seeds)")
+    for head in ("config", "claim", "metric, axis (scenario)", "RIC", "DOB", "RIC-DOB [95 % interval]", "verdict"):
+        table.add_column(escape(head), overflow="fold", justify="right" if head in ("RIC", "DOB") else "left")
+    for r in claims:
+        unit = str(r.get("unit", ""))
+
+        def show(key: str, unit: str = unit, r: dict[str, Any] = r) -> str:
+            return _num(float(display_value(r.get(key, math.nan), unit)))
+
+        robust = r.get("key") == "robust"
+        interval = f"[{show('lo')}, {show('hi')}] Wilson" if robust else f"{show('diff')} [{show('lo')}, {show('hi')}]"
+        metric = "tracks [%]" if robust else f"{r['metric']} [{display_unit(unit)}]"
+        v = str(r["verdict"])
+        failed = int(r.get("failed", 0) or 0)
+        verdict = f"[{_VERDICT_COLOUR.get(v, 'white')}]{escape(v)}[/]" + (f" ({failed} failed)" if failed else "")
+        who = "" if not robust else (" RIC" if "RIC-ISMC" in str(r["claim"]) else " DOB")
+        table.add_row(escape(str(r["configuration"])), escape(f"{r.get('key', '')}{who}"),
+                      escape(f"{metric} {r['axis']} ({r['scenario']})"), show("median_ric"), show("median_dob"),
+                      escape(interval), verdict)  # fmt: skip
     return table

@@ -1,4 +1,4 @@
-"""``ricsmc paper``: the paper study."""
+"""``ricsmc paper``: the paper study over seeds."""
 
 from __future__ import annotations
 
@@ -16,31 +16,55 @@ from ._common import _claims_table, _fail, _metrics_table, app, console
 @app.command()
 def paper(
     out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("out/paper"),
-    log_every: Annotated[int, typer.Option("--log-every", min=1, help="decimation of the logs")] = 10,
+    seeds: Annotated[int, typer.Option("--seeds", "-n", min=1, help="seeded runs per scenario and controller")] = 32,
+    workers: Annotated[
+        int | None, typer.Option("--workers", "-w", min=1, help="processes of the ensembles (default: all cores)")
+    ] = None,
+    log_every: Annotated[int, typer.Option("--log-every", min=1, help="decimation of the detailed logs")] = 10,
     duration_scale: Annotated[
-        float, typer.Option("--duration-scale", min=1e-6, help="factor on every scenario's duration")
+        float, typer.Option("--duration-scale", min=1e-6, help="factor on every scenario's duration and ballast move")
     ] = 1.0,
+    quick_map: Annotated[bool, typer.Option("--quick-map", help="the map on its CI-scale grids")] = False,
+    force: Annotated[bool, typer.Option("--force", help="replace a study of another plan in --out")] = False,
 ) -> None:
-    """Run the paper study: logs first, then Figs. 8-12, metrics.csv, claims.csv, report.html from them."""
-    from ..report.study import PAPER_CONFIGS, PAPER_SCENARIOS, plan_runs, run_paper_study
+    """Run the paper study, then build its report from the files alone.
 
-    total = len(plan_runs(PAPER_SCENARIOS, PAPER_CONFIGS)) + 2
+    Run phase: detailed runs at each scenario's seed, full-rate zoom logs of the ballast test, seeded
+    ensembles (the same seeds for both controllers), loop margins and the map. Report phase: Figs. 8-12,
+    sigma, bands over seeds, Bode plots, claims.csv with intervals, metrics.csv, report.html. A folder
+    holding the same plan is resumed; 200 seeds: --seeds 200 (about 6 times the ensemble time of 32).
+    """
+    from ..report.study import paper_sections, run_paper_study
+
+    sections = paper_sections()
+    n_runs = sum(len(s.scenarios) * len(s.controllers) + (len(s.controllers) if s.ballast else 0) for s in sections)
+    n_ens = sum(len(s.ensembles) * len(s.controllers) for s in sections) * seeds
+    total = n_runs + n_ens + 4  # loops, map, figures, report
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     try:
         with Progress(*columns, console=console, transient=False) as bar:
             task = bar.add_task("paper study", total=total)
 
             def hook(msg: str) -> None:
-                event = msg.split(" ", 1)[0]
-                if event in ("ok", "diverged", "figures", "report"):
+                event, _, rest = msg.partition(" ")
+                if event == "runs":
+                    bar.advance(task, int(rest.split(" ", 1)[0]))
+                elif event == "reused" and rest.startswith("ensemble"):
+                    bar.advance(task, seeds)
+                elif event in ("ok", "degraded", "diverged", "reused", "loops", "map", "figures", "report"):
                     bar.advance(task)
                 if event == "diverged":
                     bar.console.print(f"[yellow]{escape(msg)}[/yellow]", highlight=False)
                 bar.update(task, description=escape(msg[:60]))
 
-            res = run_paper_study(out, progress=hook, log_every=log_every, duration_scale=duration_scale)
+            res = run_paper_study(out, progress=hook, seeds=seeds, workers=workers, log_every=log_every,
+                                  duration_scale=duration_scale, map_quick=quick_map, force=force)  # fmt: skip
     except ConfigError as exc:
         raise _fail(f"{exc} (see {out / 'run.log'})") from None
-    console.print(_metrics_table(res.rows, "paper study metrics", with_run=True))
-    console.print(_claims_table(res.findings))
-    console.print(f"report: {res.report}\nmetrics: {res.metrics_csv}\nrun log: {res.run_log}", highlight=False)
+    console.print(_metrics_table(res.rows, "detailed runs (each scenario's seed)", with_run=True))
+    console.print(_claims_table(res.claims))
+    console.print(
+        f"report: {res.report}\nclaims: {res.claims_csv}\nmetrics: {res.metrics_csv}\nrun log: {res.run_log}\n"
+        f"wall time: run phase {res.run_wall_time:.0f} s, report phase {res.report_wall_time:.0f} s",
+        highlight=False,
+    )

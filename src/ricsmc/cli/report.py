@@ -16,10 +16,10 @@ def report(
     logdir: Annotated[Path, typer.Argument(help="study folder (logs in LOGDIR/logs) or a folder of Parquet logs")],
     out: Annotated[Path | None, typer.Option("--out", "-o", help="output folder (default: LOGDIR)")] = None,
 ) -> None:
-    """Rebuild figures, metrics.csv, claims and report.html from the Parquet logs of LOGDIR.
+    """Rebuild figures, metrics.csv, claims and report.html from the files of LOGDIR (never simulates).
 
-    A study folder (with logs/study.json) gets the paper study's Figs. 8-12 and claims; any other folder
-    a generic report of its logs, grouped by scenario.
+    A study folder (with logs/study.json) gets the paper study's report: Figs. 8-12, bands over seeds, loops,
+    the map and the claims over seeds; any other folder a generic report of its logs, grouped by scenario.
     """
     from ..report.build import build_report
     from ..report.inputs import LogError
@@ -31,8 +31,8 @@ def report(
     except LogError as exc:
         raise _fail(str(exc)) from None
     console.print(_metrics_table(res.rows, f"metrics from {len(res.logs)} logs", with_run=True))
-    if res.findings:
-        console.print(_claims_table(res.findings))
+    if res.claims:
+        console.print(_claims_table(res.claims))
     diverged = [f"{r['scenario']} / {r['controller']}" for r in res.runs if r["status"] not in FINISHED]
     if diverged:
         console.print(f"[yellow]runs that did not finish: {', '.join(diverged)}[/yellow]", highlight=False)

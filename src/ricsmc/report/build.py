@@ -1,61 +1,56 @@
-"""The report phase: ``metrics.csv``, figures, claims and ``report.html`` from logs alone (no simulation).
+"""The report phase: tables, figures, claims and ``report.html`` from files alone (no simulation).
 
-``build_report(source, out_dir)`` reads the logs found by :func:`ricsmc.report.inputs.find_inputs` with
-:func:`ricsmc.io.logs.read_result`, then writes::
+``build_report(source, out_dir)`` reads what :func:`ricsmc.report.inputs.find_inputs` finds. For a study
+folder (``logs/study.json``) it writes::
 
-    out_dir/metrics.csv        one row per run and axis: the full-rate metrics stored in each log
-    out_dir/claims.csv         claim, reproduces, evidence (study folders only)
-    out_dir/fig*.png           study: Figs. 8-12 per configuration; plain folder: five figures per scenario
-    out_dir/report.html        claims, runs, metrics, figures, resolved scenarios
+    out_dir/metrics.csv        one row per detailed run and axis: the full-rate metrics stored in each log
+    out_dir/steps.csv          one row per reference step, axis and detailed run: overshoot, settling, ss error
+    out_dir/claims.csv         the claims over seeds (ricsmc.report.claims.CLAIM_COLUMNS)
+    out_dir/ensembles.csv      per ensemble: runs, failures, medians and p95 of the verdict metrics
+    out_dir/loops.csv          loop margins per controller, elevation and axis (from loops.json)
+    out_dir/*.png              per section and configuration: Figs. 8-12, the zoom of Fig. 12, sigma with its
+                               band, error bands over seeds, Bode plots, the verdicts; the map's figures
+    out_dir/report.html        all of it, the raw configuration collapsed
 
-A study folder (with ``study.json``) gets the paper study's figures and claims; any other folder of logs a
-generic report of every run, grouped by scenario, without claims.
+Any other folder of logs gets a generic report of every run, grouped by scenario, without claims
+(``metrics.csv``, five figures per scenario, ``report.html``).
 """
 
 from __future__ import annotations
 
 import csv
+import json
+import math
 import os
 import re
+import shutil
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..metrics import METRIC_COLUMNS, compute_metrics
+import numpy as np
+
+from ..laws._common import sliding_band
+from ..metrics import METRIC_COLUMNS, STEP_KEYS, compute_metrics
 from ..sim.result import SimResult
 from . import figures as F
-from .claims import evaluate_claims
-from .html import write_report
-from .inputs import PLAN_FILE, LogError, StudyPlan, find_inputs, load_log
+from . import html as H
+from .claims import CLAIM_COLUMNS, ROBUST_TARGET, SETTLE_DEG, evaluate_claims
+from .inputs import PLAN_FILE, LogError, Section, StudyPlan, find_inputs, load_ensemble, load_log
 
-__all__ = ["build_report", "ReportOutput", "write_metrics_csv"]
+__all__ = ["build_report", "ReportOutput", "write_metrics_csv", "error_bands", "sigma_bands"]
 
-_CAPTIONS = {
-    "fig08": "Elevation psi (Table I angle, deg) of both controllers against the smoothed reference over the "
-    "whole elevation range, with parametric uncertainty and wind (cf. paper Fig. 8).",
-    "fig09": "Azimuth phi (deg) of both controllers against the smoothed reference (cf. paper Fig. 9).",
-    "fig10": "Elevation tracking error (deg) with the ballast moved during the run (cf. paper Fig. 10); "
-    "the jump at the ballast move shows the disturbance rejection.",
-    "fig11": "Azimuth tracking error (deg) in the ballast test (cf. paper Fig. 11); the azimuth sees the "
-    "ballast through the main-rotor reaction torque.",
-    "fig12": "Inputs u1 (main motor), u2 (tail motor) and u3 (ballast) in MU with the Table I limits "
-    "(dotted) in the ballast test (cf. paper Fig. 12); dense bands mean chattering.",
-}
-#: figure key, file, title, function, runs, axis (None: the inputs figure, no axis argument)
-_Spec = tuple[str, str, str, Callable[..., Path], Mapping[str, SimResult], str | None]
 _GENERIC: tuple[tuple[str, str, Callable[..., Path], str | None], ...] = (
-    ("elevation", "Elevation psi (Table I angle, deg) of every run against the reference.", F.fig_angles, "psi"),
-    ("azimuth", "Azimuth phi (deg) of every run against the reference.", F.fig_angles, "phi"),
+    ("elevation", "Elevation psi (user frame, deg) of every run against the reference, with the stops.", F.fig_angles,
+     "psi"),
+    ("azimuth", "Azimuth phi (deg) of every run against the reference, with the stops.", F.fig_angles, "phi"),
     ("elevation_error", "Elevation tracking error (deg) of every run.", F.fig_errors, "psi"),
     ("azimuth_error", "Azimuth tracking error (deg) of every run.", F.fig_errors, "phi"),
     ("inputs", "Inputs u1, u2, u3 (MU) of every run with the input limits (dotted).", F.fig_inputs, None),
-)
-_YES_MEANS = (
-    "'yes' means the twin shows the claimed ordering in the metrics; it does not compare numbers with the "
-    "paper's figures."
-)
+)  # fmt: skip
 
 
 @dataclass
@@ -65,23 +60,25 @@ class ReportOutput:
     out_dir: Path
     plan: StudyPlan | None
     logs: list[Path]
-    results: dict[tuple[str, str], SimResult]  # (scenario, controller label) -> result read from its log
+    results: dict[tuple[str, str], SimResult]  # (scenario, controller label) -> detailed run read from its log
     rows: list[dict[str, Any]]
-    findings: list[dict[str, str]]
+    claims: list[dict[str, Any]]
     figures: list[dict[str, Any]]
     runs: list[dict[str, Any]]
     metrics_csv: Path
     claims_csv: Path | None
     report: Path
+    zoom: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)
+    ensembles: dict[tuple[str, str], Any] = field(default_factory=dict, repr=False)
 
 
 def _fmt(v: Any) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def write_metrics_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
-    """Write metrics rows: ``METRIC_COLUMNS`` first, then other keys in order of appearance; floats by repr."""
-    cols = list(METRIC_COLUMNS)
+def _write_csv(path: Path, rows: Sequence[Mapping[str, Any]], first: Sequence[str] = ()) -> Path:
+    """Write rows: ``first`` columns, then other keys in order of appearance; floats by repr."""
+    cols = list(first)
     for r in rows:
         cols += [k for k in r if k not in cols]
     with path.open("w", newline="") as fh:
@@ -92,36 +89,277 @@ def write_metrics_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
     return path
 
 
-def _write_claims_csv(path: Path, findings: Sequence[Mapping[str, str]]) -> Path:
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["claim", "reproduces", "evidence"])
-        for f in findings:
-            w.writerow([f["claim"], f["reproduces"], f["evidence"]])
-    return path
+def write_metrics_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
+    """Write metrics rows: ``METRIC_COLUMNS`` first, then other keys in order of appearance; floats by repr."""
+    return _write_csv(path, rows, METRIC_COLUMNS)
 
 
-def _study_figures(plan: StudyPlan, results: Mapping[tuple[str, str], SimResult], out: Path) -> list[dict[str, Any]]:
-    """Figs. 8-9 from ``plan.angles_from`` and Figs. 10-12 from ``plan.errors_from``, per configuration."""
-    a, e = plan.angles_from, plan.errors_from
+def _rel(path: Path, out: Path) -> str:
+    return Path(os.path.relpath(path, out)).as_posix()
+
+
+# ------------------------------------------------------------------------------------------------ reading
+def _read_study(plan: StudyPlan, root: Path, files: list[Path]
+                ) -> tuple[dict[tuple[str, str, str], SimResult], dict[tuple[str, str, str], Path]]:  # fmt: skip
+    results: dict[tuple[str, str, str], SimResult] = {}
+    paths: dict[tuple[str, str, str], Path] = {}
+    for entry, path in zip(plan.runs, files, strict=True):
+        r = load_log(path)
+        if (r.scenario.name, r.controller) != (entry.scenario, entry.controller):
+            raise LogError(f"{path}: holds run {r.scenario.name} / {r.controller}, but {PLAN_FILE} lists it for "
+                           f"{entry.scenario} / {entry.controller}")  # fmt: skip
+        key = (entry.scenario, entry.controller, entry.kind)
+        results[key], paths[key] = r, path
+    return results, paths
+
+
+def _read_generic(files: list[Path]) -> tuple[dict[tuple[str, str], SimResult], dict[tuple[str, str], Path]]:
+    """Results keyed (scenario, controller label), grouped by scenario in file order, a repeated controller
+    labelled with its file name."""
+    results: dict[tuple[str, str], SimResult] = {}
+    paths: dict[tuple[str, str], Path] = {}
+    loaded = [(path, load_log(path)) for path in files]
+    for scenario in dict.fromkeys(r.scenario.name for _, r in loaded):
+        for path, r in loaded:
+            if r.scenario.name == scenario:
+                label = r.controller if (scenario, r.controller) not in results else f"{r.controller} ({path.name})"
+                results[(scenario, label)], paths[(scenario, label)] = r, path
+    return results, paths
+
+
+def error_bands(ens: Any, folder: Path, q: Sequence[float] = (5.0, 50.0, 95.0)) -> dict[str, Any]:
+    """Percentiles ``q`` over the seeds of the tracking error per axis, from the ensemble's coarse logs.
+
+    Reads the columns t, psi, psi_ref, phi, phi_ref of each run's log in ``folder`` (file name from the
+    table's ``log`` column). A run stops contributing where its log ends (a diverged run). Returns ``t``,
+    ``n`` (logs read) and per axis a (len(q), len(t)) array [rad].
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    logs = [str(v) for v in ens.columns["log"][::2] if str(v)]
+    series: list[dict[str, np.ndarray]] = []
+    for name in logs:
+        path = folder / Path(name).name
+        try:
+            tab = pq.read_table(path, columns=["t", "psi", "psi_ref", "phi", "phi_ref"])
+        except (pa.ArrowException, OSError, KeyError) as exc:
+            raise LogError(f"{path}: not a readable ensemble run log ({str(exc).splitlines()[0]})") from None
+        c = {k: tab.column(k).to_numpy() for k in tab.column_names}
+        series.append({"t": c["t"], "psi": c["psi"] - c["psi_ref"], "phi": c["phi"] - c["phi_ref"]})
+    if not series:
+        return {"t": np.zeros(0), "n": 0, "psi": np.zeros((len(q), 0)), "phi": np.zeros((len(q), 0))}
+    t = max((s["t"] for s in series), key=len)
+    out: dict[str, Any] = {"t": t, "n": len(series)}
+    for axis in ("psi", "phi"):
+        m = np.full((len(series), t.size), np.nan)
+        for i, s in enumerate(series):
+            m[i, : s[axis].size] = s[axis][: t.size]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # columns where every run has stopped
+            out[axis] = np.nanpercentile(m, q, axis=0)
+    return out
+
+
+def sigma_bands(r: SimResult) -> list[float]:
+    """The sliding band of each axis of a run's law (``ricsmc.laws._common.sliding_band`` of the controller's
+    configuration in the logged scenario: the boundary layer, or 5 lambda2 Ts with sgn); NaN without one."""
+    try:
+        cfg = r.scenario.controller_config(r.controller)
+    except Exception:
+        return [math.nan, math.nan]
+    if not (hasattr(cfg, "boundary_layer") and hasattr(cfg, "lambda2")):
+        return [math.nan, math.nan]
+    return [float(v) for v in sliding_band(cfg, r.Ts)]
+
+
+# ------------------------------------------------------------------------------------------------ tables
+def _step_rows(results: Mapping[tuple[str, str, str], SimResult]) -> list[dict[str, Any]]:
+    rows = []
+    for (_s, _c, kind), r in results.items():
+        if kind == "detail":
+            rows += [dict(row) for row in r.step_metrics]
+    return rows
+
+
+def _steps_table(steps: Sequence[Mapping[str, Any]], scenario: str, pair: Sequence[str]) -> str:
+    """Per step of ``scenario``: time, level, and per controller overshoot [%], settling [s], ss error [deg]."""
+    by = {(s["controller"], s["axis"], s["step"]): s for s in steps if s["scenario"] == scenario}
+    keys = sorted({(a, k) for (c, a, k) in by if c in pair}, key=lambda x: (x[0] != "psi", x[1]))
+    head = ["axis", "step", "t [s]", "level [deg]", "size [deg]"]
+    for c in pair:
+        head += [f"{c} OS [%]", f"{c} settle [s]", f"{c} ss [deg]"]
+    body = []
+    for axis, k in keys:
+        ref = next((by[(c, axis, k)] for c in pair if (c, axis, k) in by), None)
+        if ref is None or not math.isfinite(float(ref.get("size", math.nan))):
+            continue  # a step of zero size (the start) has no response figures
+        cells: list[Any] = [axis, k, float(ref["t_step"]), math.degrees(ref["level"]), math.degrees(ref["size"])]
+        for c in pair:
+            s = by.get((c, axis, k), {})
+            cells += [float(s.get("overshoot", math.nan)), float(s.get("settling_time", math.nan)),
+                      math.degrees(float(s.get("ss_error", math.nan)))]  # fmt: skip
+        body.append(cells)
+    return H.table(head, body)
+
+
+def _ensemble_rows(tables: Mapping[tuple[str, str], Any]) -> list[dict[str, Any]]:
+    rows = []
+    for (s, c), ens in tables.items():
+        row: dict[str, Any] = {"scenario": s, "controller": c, "n_runs": ens.n_runs,
+                               "not_finished": int(np.count_nonzero(~ens.finished)),
+                               "degraded": int(np.count_nonzero(ens.statuses == "degraded")),
+                               "wall_time": float(ens.wall_time)}  # fmt: skip
+        for axis in ("psi", "phi"):
+            for metric in ("iae", "max_abs_error", "hf_rms", "after_ballast.iae"):
+                if metric not in ens.columns:
+                    continue
+                v = np.asarray(ens.column(metric, axis), dtype=np.float64)[ens.finished]
+                v = v[np.isfinite(v)]
+                med, p95 = (float(np.percentile(v, q)) if v.size else math.nan for q in (50, 95))
+                row[f"{metric}.{axis}.median"], row[f"{metric}.{axis}.p95"] = med, p95
+        rows.append(row)
+    return rows
+
+
+def _loop_rows(loops: Mapping[str, Any] | None) -> list[dict[str, Any]]:
+    rows = []
+    for e in (loops or {}).get("entries", []):
+        base = {"section": e["section"], "scenario": e["scenario"], "controller": e["controller"],
+                "psi_deg": float(e["psi_deg"])}  # fmt: skip
+        if e.get("error"):
+            rows.append({**base, "axis": "", "error": e["error"]})
+            continue
+        for axis, m in zip(("psi", "phi"), e["margins"], strict=True):
+            rows.append({**base, "axis": axis, **{k: float(v) for k, v in m.items()},
+                         "closed_loop_radius": float(e["closed_loop_radius"]), "stable": bool(e["stable"]),
+                         "error": ""})  # fmt: skip
+    return rows
+
+
+def _loops_table(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str]) -> str:
+    head = ["controller", "psi [deg]", "axis", "PM [deg]", "GM [dB]", "crossover [rad/s]", "phase crossover [rad/s]",
+            "closed loop"]  # fmt: skip
+    body = []
+    for r in rows:
+        if r["controller"] not in controllers:
+            continue
+        if r.get("error"):
+            body.append([r["controller"], r["psi_deg"], "", _text_cell(r["error"]), "", "", "", ""])
+            continue
+        gm = float(r["gain_margin"])
+        gm_db = 20 * math.log10(gm) if gm > 0 and math.isfinite(gm) else (math.inf if gm == math.inf else math.nan)
+        stable = bool(r["stable"])
+        body.append([r["controller"], r["psi_deg"], r["axis"], float(r["phase_margin_deg"]), gm_db,
+                     float(r["crossover_rad_s"]), float(r["phase_crossover_rad_s"]),
+                     H.Cell(f"{'stable' if stable else 'unstable'} (|z| max {float(r['closed_loop_radius']):.6f})",
+                            "text " + ("yes" if stable else "no"))])  # fmt: skip
+    return H.table(head, body)
+
+
+def _text_cell(text: str) -> H.Cell:
+    """A left-aligned text cell."""
+    return H.Cell(H.esc(text), "text")
+
+
+def _verdict_counts(rows: Sequence[Mapping[str, Any]]) -> str:
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[str(r["verdict"])] = counts.get(str(r["verdict"]), 0) + 1
+    return ", ".join(f"{v} {counts[v]}" for v in ("yes", "no", "tie", "inconclusive") if v in counts) or "none"
+
+
+# ------------------------------------------------------------------------------------------------ figures
+_CAPTIONS = {
+    "fig08": "Elevation (user-frame angle, deg) of both controllers against the smoothed reference at the "
+    "scenario's seed (named worst case of the uncertainty, wind), with the mechanical stops (dash-dot) (cf. "
+    "paper Fig. 8).",
+    "fig09": "Azimuth (deg) of both controllers against the smoothed reference, with the stops (cf. paper Fig. 9).",
+    "fig10": "Elevation tracking error (deg) in the ballast test on the uncertain plant at the scenario's seed; "
+    "the dashed line marks the ballast move (cf. paper Fig. 10; verdicts use the window after it).",
+    "fig11": "Azimuth tracking error (deg) in the ballast test; the azimuth sees the ballast through the main "
+    "rotor's reaction torque (cf. paper Fig. 11).",
+    "fig12": "Inputs u1, u2, u3 (MU), one column per controller on the same scale, the Table I limits dotted, the "
+    "ballast move dashed, the zoom window shaded (cf. paper Fig. 12; logged every few periods with a min/max "
+    "envelope, so a chattering input fills a band).",
+    "fig12z": "Full-rate inputs u1, u2 (MU) in the zoom window around the ballast move, one column per "
+    "controller on the same scale per row: the chattering the paper's Fig. 12 shows, sample by sample.",
+    "sigma": "Sliding variable sigma (rad/s) per axis and controller with its sliding band shaded (the boundary "
+    "layer, or 5 lambda2 Ts with sgn: the band of the sliding_fraction metric) and the fraction of periods "
+    "inside it (2 s after each step excluded).",
+    "bands": "Tracking error over the seeded runs (random 30 % uncertainty): median and p5-p95 band per "
+    "controller, from the runs' logs at a coarse rate; a run that stopped early leaves the band where it stopped.",
+    "bode": "Return ratio L of each loop broken at the plant input (the other loop closed), nominal plant, the "
+    "switching term left out, at several elevations (line styles).",
+    "verdicts": "Every comparative claim of this configuration: median paired difference RIC-ISMC − DOB-SMC "
+    "over the seeds and its 95 % bootstrap interval, in % of the DOB-SMC's median; left of zero the RIC-ISMC is "
+    "lower (better); grey: the margin.",
+}
+
+
+def _fig(figs: list[dict[str, Any]], out: Path, fname: str, title: str, caption: str, section: str, cfg: str,
+         draw: Callable[[Path, str], Any]) -> None:  # fmt: skip
+    draw(out / fname, title)
+    figs.append({"file": fname, "title": title, "caption": caption, "section": section, "configuration": cfg})
+
+
+def _section_figures(
+    sec: Section, prefix: str, plan: StudyPlan, results: Mapping[tuple[str, str, str], SimResult],
+    tables: Mapping[tuple[str, str], Any], bands: Mapping[tuple[str, str], Any], loops: Mapping[str, Any] | None,
+    claims: Sequence[Mapping[str, Any]], out: Path,
+) -> list[dict[str, Any]]:  # fmt: skip
+    """The figures of one section, per configuration; each ``draw(path, title)`` writes one PNG."""
     figs: list[dict[str, Any]] = []
-    for cfg, pair in plan.configs.items():
-        ra = {c: results[(a, c)] for c in pair}
-        re_ = {c: results[(e, c)] for c in pair}
-        specs: tuple[_Spec, ...] = (
-            ("fig08", f"fig08_elevation_{cfg}.png", f"Elevation, {a}, {cfg}", F.fig_angles, ra, "psi"),
-            ("fig09", f"fig09_azimuth_{cfg}.png", f"Azimuth, {a}, {cfg}", F.fig_angles, ra, "phi"),
-            ("fig10", f"fig10_elevation_error_{cfg}.png", f"Elevation error, {e}, {cfg}", F.fig_errors, re_, "psi"),
-            ("fig11", f"fig11_azimuth_error_{cfg}.png", f"Azimuth error, {e}, {cfg}", F.fig_errors, re_, "phi"),
-            ("fig12", f"fig12_inputs_{cfg}.png", f"Inputs, {e}, {cfg}", F.fig_inputs, re_, None),
-        )
-        for key, fname, title, fn, res, axis in specs:
-            if axis is None:
-                fn(res, out / fname, title)
-            else:
-                fn(res, axis, out / fname, title)
-            figs.append({"file": fname, "title": title, "caption": _CAPTIONS[key]})
+    for cfg, pair in sec.configs.items():
+        sim = {c: results[(sec.sim, c, "detail")] for c in pair}
+
+        def add(fname: str, title: str, key: str, draw: Callable[[Path, str], Any], cfg: str = cfg) -> None:
+            _fig(figs, out, f"{prefix}{fname}_{cfg}.png", f"{title}, {cfg}", _CAPTIONS[key], sec.name, cfg, draw)
+
+        add("fig08_elevation", f"Elevation, {sec.sim}", "fig08", lambda p, t, r=sim: F.fig_angles(r, "psi", p, t))
+        add("fig09_azimuth", f"Azimuth, {sec.sim}", "fig09", lambda p, t, r=sim: F.fig_angles(r, "phi", p, t))
+        if sec.ballast is not None:
+            bal = {c: results[(sec.ballast, c, "detail")] for c in pair}
+            b = sec.ballast
+            add("fig10_elevation_error", f"Elevation error, {b}", "fig10",
+                lambda p, t, r=bal: F.fig_errors(r, "psi", p, t))  # fmt: skip
+            add("fig11_azimuth_error", f"Azimuth error, {b}", "fig11",
+                lambda p, t, r=bal: F.fig_errors(r, "phi", p, t))  # fmt: skip
+            add("fig12_inputs", f"Inputs, {b}", "fig12",
+                lambda p, t, r=bal: F.fig_inputs_side(r, p, t, zoom=sec.zoom))  # fmt: skip
+            if sec.zoom is not None:
+                zoom = {c: results[(b, c, "zoom")] for c in pair}
+                z0, z1 = sec.zoom
+                add("fig12_zoom", f"Inputs at the full rate, {b}, {z0:g}-{z1:g} s", "fig12z",
+                    lambda p, t, r=zoom: F.fig_inputs_zoom(r, p, t))  # fmt: skip
+        src = sec.ballast or sec.sim
+        runs = {c: results[(src, c, "detail")] for c in pair}
+        band = {c: sigma_bands(r) for c, r in runs.items()}
+        sliding = {c: [float(m["sliding_fraction"]) for m in r.metrics] for c, r in runs.items()}
+        add("sigma", f"Sliding variables and their bands, {src}", "sigma",
+            lambda p, t, r=runs, b_=band, s_=sliding: F.fig_sigma_bands(r, b_, p, t, sliding=s_))  # fmt: skip
+        for s in sec.ensembles:
+            data = {c: bands[(s, c)] for c in pair}
+            move = _move_of(tables[(s, pair[0])])
+            add(f"bands_{s}", f"Error over {len(plan.seeds)} seeds, {s}", "bands",
+                lambda p, t, d=data, m=move: F.fig_percentiles(d, p, t, m))  # fmt: skip
+        if loops is not None:
+            entries = [e for e in loops.get("entries", []) if e["section"] == sec.name and e["controller"] in pair]
+            omega = loops.get("omega", {}).get(sec.name, [])
+            add("bode", f"Loops at psi = {', '.join(f'{v:g}' for v in sec.loop_psi_deg)} deg", "bode",
+                lambda p, t, e=entries, w=omega: F.fig_bode(e, w, p, t))  # fmt: skip
+        rows = [r for r in claims if r["section"] == sec.name and r["configuration"] == cfg and r["key"] != "robust"]
+        add("verdicts", f"Verdicts over {len(plan.seeds)} seeds", "verdicts",
+            lambda p, t, r=rows: F.fig_verdicts(r, p, t))  # fmt: skip
     return figs
+
+
+def _move_of(ens: Any) -> float | None:
+    sc = ens.scenario
+    b = getattr(sc, "ballast", None)
+    if b is None or not sc.profile.has_ballast or not 0.0 <= b.move_time < sc.duration:
+        return None
+    return float(b.move_time)
 
 
 def _generic_figures(results: Mapping[tuple[str, str], SimResult], out: Path) -> list[dict[str, Any]]:
@@ -141,76 +379,127 @@ def _generic_figures(results: Mapping[tuple[str, str], SimResult], out: Path) ->
     return figs
 
 
-def _read_all(
-    plan: StudyPlan | None, files: list[Path]
-) -> tuple[dict[tuple[str, str], SimResult], dict[tuple[str, str], Path]]:
-    """Results and their files keyed (scenario, controller label): a study in plan order; a plain folder
-    grouped by scenario in file order, a repeated controller labelled with its file name."""
-    results: dict[tuple[str, str], SimResult] = {}
-    paths: dict[tuple[str, str], Path] = {}
-    if plan is not None:
-        for (s, c, _), path in zip(plan.runs, files, strict=True):
-            r = load_log(path)
-            if (r.scenario.name, r.controller) != (s, c):
-                raise LogError(
-                    f"{path}: holds run {r.scenario.name} / {r.controller}, but {PLAN_FILE} lists it for {s} / {c}"
-                )
-            results[(s, c)], paths[(s, c)] = r, path
-        return results, paths
-    loaded = [(path, load_log(path)) for path in files]
-    for scenario in dict.fromkeys(r.scenario.name for _, r in loaded):
-        for path, r in loaded:
-            if r.scenario.name == scenario:
-                label = r.controller if (scenario, r.controller) not in results else f"{r.controller} ({path.name})"
-                results[(scenario, label)], paths[(scenario, label)] = r, path
-    return results, paths
+# ------------------------------------------------------------------------------------------------ the page
+def _study_page(
+    plan: StudyPlan, out: Path, rows: Sequence[Mapping[str, Any]], steps: Sequence[Mapping[str, Any]],
+    claims: Sequence[Mapping[str, Any]], figs: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]],
+    ens_rows: Sequence[Mapping[str, Any]], loop_rows: Sequence[Mapping[str, Any]], map_info: Mapping[str, Any] | None,
+    scenarios: Mapping[str, Any], where: str, tables: Mapping[tuple[str, str], Any],
+) -> list[str]:  # fmt: skip
+    n = len(plan.seeds)
+    levels = " / ".join(f"±{100 * v:g} %" for v in sorted({e.scenario.uncertainty.level for e in tables.values()}))
+    seeds = f"{plan.seeds[0]}..{plan.seeds[-1]}" if n > 1 else str(plan.seeds[0]) if n else "none"
+    verdicts = [r["verdict"] for r in claims]
+    blocks = [
+        "<h2>How to read this report</h2><ul>"
+        f"<li>Every verdict is computed over {n} seeded runs per scenario and controller (seeds {seeds}, the same "
+        f"seeds for both controllers of a configuration: the runs are paired; random parametric uncertainty of "
+        f"{levels} drawn per seed, the scenarios' wind and encoder noise), never from one run.</li>"
+        f"<li>Comparative claims: median of the paired differences RIC-ISMC − DOB-SMC per axis, its 95 % bootstrap "
+        f"interval and a margin of {100 * plan.margin_rel:g} % of the DOB-SMC's median (plus one encoder count for "
+        "angle metrics): <b>yes</b> = the whole interval below −margin (RIC-ISMC lower), <b>no</b> = above +margin, "
+        "<b>tie</b> = inside ±margin, <b>inconclusive</b> = straddles a margin (more seeds would decide). A run "
+        "that did not finish counts as +inf (worse than any finished run), so do NaN metrics; the 'failed' count "
+        "says how many pairs had one. Each axis is judged on its own.</li>"
+        "<li>The ballast claims use the window after the ballast move (columns after_ballast.*), on the "
+        "uncertain plant (paper-ballast-robust), not the controllers' own nominal model.</li>"
+        f"<li>Absolute claim ('excellent tracking over the entire range, robust stability'), per controller and "
+        f"axis: fraction of seeds finishing without stop contact and with every step segment settled within "
+        f"{SETTLE_DEG:g} deg, Wilson 95 % interval; yes when the interval lies at or above {100 * ROBUST_TARGET:g} %, "
+        "no when below. The stop flag is one per run (the kernel does not tell the axes apart).</li>"
+        f"<li>Logs: detailed runs every {plan.log_every} periods, zoom logs at the full rate, ensemble logs at "
+        f"{plan.band_hz:g} Hz; metrics always use every period. Durations scaled by {plan.duration_scale:g}. Built "
+        f"from the files alone ({where}/{PLAN_FILE}); `ricsmc report` rebuilds it.</li>"
+        f"<li>Verdicts overall: {_verdict_counts(claims)} ({len(verdicts)} rows, claims.csv).</li></ul>",
+    ]
+    for sec in plan.sections:
+        sec_claims = [r for r in claims if r["section"] == sec.name]
+        blocks.append(f"<h2 id='{H.esc(sec.name)}'>{H.esc(sec.title)}</h2>")
+        items = [f"Configurations: {'; '.join(f'{k}: {v[0]} vs {v[1]}' for k, v in sec.configs.items())}.",
+                 f"Scenarios: {', '.join(sec.scenarios)}; Figs. 8-9 and the sim claims from {sec.sim}"
+                 + (f", Figs. 10-12 and the ballast claims from {sec.ballast}" if sec.ballast else "") + ".",
+                 *sec.notes]  # fmt: skip
+        blocks.append("<ul>" + "".join(f"<li>{H.esc(i)}</li>" for i in items) + "</ul>")
+        blocks.append("<h3>Claims over seeds</h3>")
+        for cfg in sec.configs:
+            part = [r for r in sec_claims if r["configuration"] == cfg]
+            line = f"<p><b>{H.esc(cfg)}</b>: {H.esc(_verdict_counts(part))}"
+            for caveat in _caveats(part):
+                line += f"<br><span class='note'>{H.esc(caveat)}</span>"
+            blocks.append(line + "</p>")
+        blocks.append(H.claims_table([r for r in sec_claims if r["key"] != "robust"]))
+        blocks.append("<h3>Absolute claim: tracking over the range, robust stability</h3>")
+        blocks.append(H.claims_table([r for r in sec_claims if r["key"] == "robust"]))
+        blocks.append("<h3>Seeded ensembles</h3>")
+        blocks.append(_ensembles_table([r for r in ens_rows if r["scenario"] in sec.ensembles]))
+        for cfg, pair in sec.configs.items():
+            blocks.append(f"<h3>{H.esc(cfg)}: {H.esc(pair[0])} vs {H.esc(pair[1])}</h3>")
+            for f in figs:
+                if f.get("section") == sec.name and f.get("configuration") == cfg:
+                    blocks.append(H.figure(f["file"], f["title"], f["caption"], out))
+            for s in dict.fromkeys((sec.sim, *sec.scenarios)):
+                blocks.append(H.details(f"Per-step response, {s} (overshoot, settling time, steady-state error)",
+                                        _steps_table(steps, s, pair)))  # fmt: skip
+        if loop_rows:
+            blocks.append(
+                "<h3>Loop margins (loops.json)</h3><p class='note'>loop_analysis of every controller: "
+                "nominal plant, switching term left out, each loop broken at its plant input with the "
+                "other closed; GM ∞ where the phase never crosses −180° above the crossover.</p>"
+            )
+            blocks.append(_loops_table([r for r in loop_rows if r["section"] == sec.name], sec.controllers))
+        if map_info is not None and sec.profile == "ce150":
+            blocks.append(f"<h3>{H.esc(map_info['title'])}</h3><p>{H.esc(map_info['paragraph'])}</p>")
+            for f in map_info["files"]:
+                blocks.append(H.figure(f, f"Map: {f}", "From ricsmc.analysis.paper_map (map/ of the study; "
+                                       f"{'quick' if plan.map_quick else 'full'} grids).", out))  # fmt: skip
+    blocks += [
+        "<h2>Metrics of the detailed runs</h2><p class='note'>At each scenario's own seed (paper-sim and "
+        "paper-ballast-robust: the named worst case of the uncertainty). The columns that fit a screen, angles in "
+        "deg, fractions in %; every metric in SI units is in metrics.csv, per step in steps.csv.</p>",
+        H.metrics_table(rows),
+        "<h2>Runs</h2>",
+        H.runs_table(runs),
+        H.scenarios_block(scenarios),
+    ]
+    return blocks
 
 
-def _meta(
-    plan: StudyPlan | None, results: Mapping[tuple[str, str], SimResult], runs: list[dict[str, Any]], where: str
-) -> dict[str, Any]:
-    """Title, notes, runs and resolved scenarios of the HTML report (:func:`ricsmc.report.html.write_report`)."""
-    from .. import __version__
-
-    every = ", ".join(sorted({str(r.log_every) for r in results.values()}, key=int))
-    built = f"Built from the logs alone ({where}/*.parquet"
-    if plan:
-        notes = [
-            f"Scenarios: {', '.join(plan.scenarios)} (duration scale {plan.duration_scale:g}); Figs. 8-9 from "
-            f"{plan.angles_from}, Figs. 10-12 from {plan.errors_from}.",
-            "Configurations: " + "; ".join(f"{k}: {' vs '.join(v)}" for k, v in plan.configs.items()) + ".",
-            f"Logs are decimated by {every}; metrics use every sample.",
-            _YES_MEANS,
-            f"{built} and {PLAN_FILE}); `ricsmc report` rebuilds this report from them.",
-        ]
-        title = plan.title
-    else:
-        notes = [
-            f"No study plan ({PLAN_FILE}): a generic report of every log, grouped by scenario; no claims.",
-            f"Logs are decimated by {every}; metrics use every sample.",
-            f"{built}).",
-        ]
-        title = f"ricsmc report: {len(results)} runs"
-    scenarios: dict[str, Any] = {}
-    for (s, _), r in results.items():
-        scenarios.setdefault(s, r.scenario.to_dict())
-    return {
-        "title": title,
-        "version": __version__,
-        "created": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "notes": notes,
-        "runs": runs,
-        "scenarios": scenarios,
-    }
+def _caveats(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Per scenario and axis where neither controller tracks on most seeds (absolute claim below 50 % for both):
+    a note that the comparisons there rank runs that do not track (the verdicts stand as computed)."""
+    out = []
+    robust = [r for r in rows if r["key"] == "robust"]
+    for scenario in dict.fromkeys(r["scenario"] for r in robust):
+        for axis in ("psi", "phi"):
+            p = [float(r["median_ric"] if "RIC-ISMC" in str(r["claim"]) else r["median_dob"]) for r in robust
+                 if r["scenario"] == scenario and r["axis"] == axis]  # fmt: skip
+            if len(p) == 2 and max(p) < 0.5:
+                out.append(f"{scenario}, {axis}: neither controller tracks on most seeds (RIC-ISMC {100 * p[0]:.0f} %, "
+                           f"DOB-SMC {100 * p[1]:.0f} %); its comparisons rank runs that do not track.")  # fmt: skip
+    return out
 
 
+def _ensembles_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    head = ["scenario", "controller", "runs", "not finished", "degraded", "IAE psi median [deg·s]",
+            "IAE phi median [deg·s]", "max|e| psi p95 [deg]", "max|e| phi p95 [deg]", "wall [s]"]  # fmt: skip
+    body = []
+    for r in rows:
+        nf = int(r["not_finished"])
+        body.append([r["scenario"], r["controller"], r["n_runs"], H.Cell(str(nf), "no" if nf else ""), r["degraded"],
+                     *(math.degrees(r.get(k, math.nan)) for k in ("iae.psi.median", "iae.phi.median",
+                                                                  "max_abs_error.psi.p95", "max_abs_error.phi.p95")),
+                     r["wall_time"]])  # fmt: skip
+    return H.table(head, body)
+
+
+# ------------------------------------------------------------------------------------------------ entry
 def build_report(
     source: str | Path | Sequence[str | Path],
     out_dir: str | Path,
     progress: Callable[[str], Any] | None = None,
     log: Callable[[str], Any] | None = None,
 ) -> ReportOutput:
-    """Rebuild ``metrics.csv``, the figures, the claims and ``report.html`` from logs only.
+    """Rebuild the tables, the figures, the claims and ``report.html`` from files only.
 
     Parameters
     ----------
@@ -222,44 +511,146 @@ def build_report(
     Raises
     ------
     LogError
-        No logs found, a file that is not a ricsmc log, a log missing columns, or a bad ``study.json``.
+        No logs found, a file that is not a ricsmc log or ensemble table, a log missing columns, a bad
+        ``study.json``, or a file it lists that is missing.
     """
+    from .. import __version__
+
     note = log or (lambda _msg: None)
     notify = progress or (lambda _msg: None)
     plan, files = find_inputs(source)
-    results, paths = _read_all(plan, files)  # every input checked before anything is written
+    if plan is None:
+        return _generic(files, Path(out_dir), note, notify)
+    root = _plan_root(source)
+    results, paths = _read_study(plan, root, files)  # every input checked before anything is written
+    tables = {(e.scenario, e.controller): load_ensemble(root / e.table, e.scenario, e.controller, plan.seeds)
+              for e in plan.ensembles}  # fmt: skip
+    loops = _read_loops(root / plan.loops) if plan.loops else None
+    map_json = (root / plan.map_dir / "paper_map.json") if plan.map_dir else None
+    bands = {(e.scenario, e.controller): error_bands(tables[(e.scenario, e.controller)], root / e.logs)
+             for e in plan.ensembles}  # fmt: skip
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    where = Path(os.path.relpath(files[0].parent, out)).as_posix()
-    note(f"report from {len(files)} logs in {where}" + (f" ({PLAN_FILE})" if plan else ""))
+    where = _rel(root, out)
+    note(f"report from {len(files)} logs and {len(tables)} ensembles in {where} ({PLAN_FILE})")
+    rows: list[dict[str, Any]] = []
+    runs: list[dict[str, Any]] = []
+    for key, r in results.items():
+        if key[2] == "detail":
+            rows += compute_metrics(r)
+        runs.append({"scenario": key[0], "controller": key[1], "kind": key[2], "status": r.status,
+                     "message": r.message, "log": _rel(paths[key], out)})  # fmt: skip
+    metrics_csv = write_metrics_csv(out / "metrics.csv", rows)
+    steps = _step_rows(results)
+    _write_csv(out / "steps.csv", steps, ("scenario", "controller", "axis", "step", "t_step", "level", "size",
+                                          *STEP_KEYS))  # fmt: skip
+    note(f"metrics written: {metrics_csv.name} ({len(rows)} rows), steps.csv ({len(steps)} rows)")
+    try:
+        claims = evaluate_claims(tables, plan.sections, plan.margin_rel)
+    except ValueError as exc:
+        raise LogError(f"{root / PLAN_FILE}: {exc}") from None
+    claims_csv = _write_csv(out / "claims.csv", [{k: r[k] for k in CLAIM_COLUMNS} for r in claims], CLAIM_COLUMNS)
+    for r in claims:
+        note(f"claim {r['verdict']}: [{r['configuration']}] {r['claim']} / {r['scenario']} {r['metric']} {r['axis']}")
+    ens_rows = _ensemble_rows(tables)
+    _write_csv(out / "ensembles.csv", ens_rows)
+    loop_rows = _loop_rows(loops)
+    if loops is not None:
+        _write_csv(out / "loops.csv", loop_rows)
+    figs: list[dict[str, Any]] = []
+    for i, sec in enumerate(plan.sections):
+        prefix = "" if i == 0 else f"{sec.name}_"
+        figs += _section_figures(sec, prefix, plan, results, tables, bands, loops, claims, out)
+    map_info = None
+    if map_json is not None:
+        map_info = _copy_map(map_json, out)
+    note(f"figures written: {len(figs)}")
+    notify("figures written")
+    scenarios: dict[str, Any] = {}
+    for (s, _c, _k), r in results.items():
+        scenarios.setdefault(s, r.scenario.to_dict())
+    detail = {(s, c): r for (s, c, k), r in results.items() if k == "detail"}
+    zoom = {(s, c): r for (s, c, k), r in results.items() if k == "zoom"}
+    blocks = _study_page(plan, out, rows, steps, claims, figs, runs, ens_rows, loop_rows, map_info, scenarios, where,
+                         tables)  # fmt: skip
+    meta = {"version": __version__, "created": time.strftime("%Y-%m-%d %H:%M:%S")}
+    report = H.write_page(out / "report.html", plan.title, blocks, meta)
+    note(f"report written: {report.name}")
+    notify("report written")
+    return ReportOutput(out, plan, files, detail, rows, claims, figs, runs, metrics_csv, claims_csv, report, zoom,
+                        tables)  # fmt: skip
+
+
+def _plan_root(source: Any) -> Path:
+    root = Path(source)
+    return root / "logs" if (root / "logs" / PLAN_FILE).is_file() else root
+
+
+def _read_loops(path: Path) -> dict[str, Any]:
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise LogError(f"{path}: not a readable loop analysis ({str(exc).splitlines()[0]})") from None
+    if not isinstance(d, dict) or d.get("format") != "ricsmc.loops/1" or not isinstance(d.get("entries"), list):
+        raise LogError(f"{path}: not a loop analysis (format 'ricsmc.loops/1' with a list 'entries' expected)")
+    for i, e in enumerate(d["entries"]):
+        need = ("section", "scenario", "controller", "psi_deg") + (() if e.get("error") else ("margins", "bode",
+                                                                                          "stable"))  # fmt: skip
+        lacking = [k for k in need if k not in e]
+        if lacking:
+            raise LogError(f"{path}: entries[{i}] lacks {', '.join(lacking)}")
+    return d
+
+
+def _copy_map(map_json: Path, out: Path) -> dict[str, Any]:
+    """The map section (title, paragraph) and its figures copied next to the report."""
+    from ..analysis.paper_map import map_section
+
+    info = map_section(map_json.parent)  # reads paper_map.json (present: checked by find_inputs); no simulation
+    files = []
+    for name in info["figures"]:
+        src = map_json.parent / name
+        if not src.is_file():
+            raise LogError(f"{src}: figure of the map listed in {map_json} is missing")
+        dst = out / f"map_{name}"
+        if src.resolve() != dst.resolve():
+            shutil.copyfile(src, dst)
+        files.append(dst.name)
+    return {**info, "files": files}
+
+
+def _generic(files: list[Path], out: Path, note: Callable[[str], Any], notify: Callable[[str], Any]) -> ReportOutput:
+    from .. import __version__
+
+    results, paths = _read_generic(files)
+    out.mkdir(parents=True, exist_ok=True)
+    where = _rel(files[0].parent, out)
+    note(f"report from {len(files)} logs in {where}")
     rows: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     for key, r in results.items():
         rows += compute_metrics(r)
-        path = paths[key]
-        runs.append(
-            {
-                "scenario": key[0],
-                "controller": key[1],
-                "status": r.status,
-                "message": r.message,
-                "log": Path(os.path.relpath(path, out)).as_posix(),
-            }
-        )
+        runs.append({"scenario": key[0], "controller": key[1], "kind": "log", "status": r.status,
+                     "message": r.message, "log": _rel(paths[key], out)})  # fmt: skip
     metrics_csv = write_metrics_csv(out / "metrics.csv", rows)
-    note(f"metrics written: {metrics_csv.name} ({len(rows)} rows)")
-    figs = _study_figures(plan, results, out) if plan else _generic_figures(results, out)
-    note(f"figures written: {len(figs)}")
+    figs = _generic_figures(results, out)
     notify("figures written")
-    findings: list[dict[str, str]] = []
-    claims_csv = None
-    if plan:
-        findings = evaluate_claims(rows, results, plan.configs, plan.angles_from, plan.errors_from)
-        for f in findings:
-            note(f"claim {f['reproduces']}: {f['claim']}")
-        claims_csv = _write_claims_csv(out / "claims.csv", findings)
-    meta = _meta(plan, results, runs, where)
-    report = write_report(out / "report.html", rows, figs, findings, meta)
-    note(f"report written: {report.name}")
+    every = ", ".join(sorted({str(r.log_every) for r in results.values()}, key=int))
+    scenarios: dict[str, Any] = {}
+    for (s, _), r in results.items():
+        scenarios.setdefault(s, r.scenario.to_dict())
+    meta = {
+        "title": f"ricsmc report: {len(results)} runs",
+        "version": __version__,
+        "created": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "notes": [
+            f"No study plan ({PLAN_FILE}): a generic report of every log, grouped by scenario; no claims.",
+            f"Logs are decimated by {every}; metrics use every sample.",
+            f"Built from the logs alone ({where}/*.parquet).",
+        ],
+        "runs": runs,
+        "scenarios": scenarios,
+    }
+    report = H.write_report(out / "report.html", rows, figs, [], meta)
     notify("report written")
-    return ReportOutput(out, plan, files, results, rows, findings, figs, runs, metrics_csv, claims_csv, report)
+    return ReportOutput(out, None, files, results, rows, [], figs, runs, metrics_csv, None, report)

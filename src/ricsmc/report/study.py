@@ -1,99 +1,171 @@
-"""The paper study: run both controllers of every configuration on the paper scenarios, log, then report.
+"""The paper study: both controllers of every configuration on the paper scenarios, over seeds; then the report.
 
-Data flow one way: simulator -> logs -> report. :func:`run_study` (the run phase) simulates every
-(scenario, controller) and writes::
+Data flow one way: simulator -> files -> report. :func:`run_study` (the run phase) writes everything the
+report needs (layout in :mod:`ricsmc.report.inputs`)::
 
-    out_dir/run.log                                  appended line by line while running
-    out_dir/logs/study.json                          the plan (ricsmc.report.inputs.StudyPlan), written first
-    out_dir/logs/{scenario}__{controller}.parquet    one log per run, every log_every-th period (ricsmc.io.logs)
+    out_dir/run.log                                          appended line by line while running
+    out_dir/logs/study.json                                  the plan, written first
+    out_dir/logs/{scenario}__{controller}.parquet            detailed run at the scenario's seed, every
+                                                             log_every-th period
+    out_dir/logs/zoom/{scenario}__{controller}__zoom.parquet full-rate slice of the ballast test around the move
+    out_dir/logs/ensembles/{scenario}__{controller}.parquet  seeded ensemble (random uncertainty), one row per
+                                                             run and axis; the same seeds for every controller
+    out_dir/logs/ensembles/{scenario}__{controller}/         the ensemble's runs' logs at band_hz (bands)
+    out_dir/logs/loops.json                                  loop margins and Bode data (loop_analysis)
+    out_dir/map/                                             the map (ricsmc.analysis.paper_map.map_section)
 
-:func:`ricsmc.report.build.build_report` (the report phase) reads only those files and writes
-``metrics.csv``, ``claims.csv``, ``fig08_elevation_{config}.png`` ... ``fig12_inputs_{config}.png`` (Figs.
-8-9 from the first scenario, 10-12 from the last) and ``report.html``. :func:`run_paper_study` is the one
-then the other; ``ricsmc report out_dir`` repeats the report phase alone.
+:func:`ricsmc.report.build.build_report` (the report phase) reads only those files. :func:`run_paper_study`
+is the one then the other; ``ricsmc report out_dir`` repeats the report phase alone.
 
 A run that diverges is kept (status "diverged") and reported; a configuration error (unknown scenario or
-controller) stops the study before any run, and is written to ``run.log`` too.
+controller) stops the study before any run, and is written to ``run.log`` too. A folder that already holds
+the same plan is resumed (files present are kept); a different plan needs ``force`` (which deletes the old
+``logs/`` and ``map/`` first).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
+import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .._config import ConfigError
 from ..io.logs import write_log
 from ..scenario import Scenario, load_scenario
+from ..sim.ensemble import simulate_many
 from ..sim.result import SimResult
 from ..sim.simulator import simulate
 from .build import build_report
-from .claims import SAT_LIMIT, SS_LIMIT, evaluate_claims
-from .inputs import PLAN_FILE, StudyPlan
+from .inputs import PLAN_FILE, EnsembleEntry, RunEntry, Section, StudyPlan
 
 __all__ = [
-    "run_paper_study",
-    "run_study",
-    "StudyOutput",
-    "StudyRuns",
-    "PAPER_SCENARIOS",
-    "PAPER_CONFIGS",
-    "PAPER_TITLE",
-    "plan_runs",
-    "evaluate_claims",
-    "SAT_LIMIT",
-    "SS_LIMIT",
-]
+    "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "ce150_section", "trms_section",
+    "PAPER_CONFIGS", "PAPER_TITLE", "DEFAULT_SEEDS", "SEED_BASE", "ZOOM", "study_seeds", "LOOPS_FORMAT",
+]  # fmt: skip
 
-PAPER_SCENARIOS = ("paper-sim", "paper-ballast")
-#: configuration name -> (RIC-ISMC controller, DOB-SMC controller)
+#: configuration name -> (RIC-ISMC controller, DOB-SMC controller) on the CE 150
 PAPER_CONFIGS: dict[str, tuple[str, str]] = {
     "paper-literal": ("ric-ismc", "dob-smc"),
     "retuned": ("ric-ismc-retuned", "dob-smc-retuned"),
+    "tuned": ("ric-ismc-tuned", "dob-smc-tuned"),
 }
-PAPER_TITLE = "RIC-ISMC vs DOB-SMC on the CE 150 digital twin: paper study"
+PAPER_TITLE = "RIC-ISMC vs DOB-SMC on the CE 150 and TRMS digital twins: paper study over seeds"
+DEFAULT_SEEDS = 32  # make demo: a few minutes on 2 cores
+SEED_BASE = 100  # seeds 100, 101, ...: disjoint from the tuning seeds 0..7 of `ricsmc tune`
+ZOOM = (-10.0, 20.0)  # s about the ballast move (times duration_scale): the full-rate window of Fig. 12
+BAND_HZ = 10.0  # rows per second of the ensembles' logs
+LOOPS_FILE = "loops.json"
+LOOPS_FORMAT = "ricsmc.loops/1"
+_TUNED = ("ric-ismc-tuned", "dob-smc-tuned")
+_RETUNED = ("ric-ismc-retuned", "dob-smc-retuned")
+
+
+def ce150_section() -> Section:
+    """The CE 150 part of the paper study: Figs. 8-9 on paper-sim, Figs. 10-12 on paper-ballast-robust."""
+    return Section(
+        name="ce150",
+        title="CE 150 helicopter twin",
+        profile="ce150",
+        configs=dict(PAPER_CONFIGS),
+        scenarios=("paper-sim", "paper-ballast", "paper-ballast-robust"),
+        ensembles=("paper-sim", "paper-ballast-robust"),
+        sim="paper-sim",
+        ballast="paper-ballast-robust",
+        loop_psi_deg=(-30.0, 0.0, 30.0),
+        notes=(
+            "paper-ballast runs the ballast test on the nominal plant (the controllers' own model), as the "
+            "paper's Figs. 10-12 cannot (they come from the real rig); the verdicts use paper-ballast-robust "
+            "(30 % uncertainty drawn per seed, wind).",
+        ),
+    )
+
+
+def trms_section(scenario: str = "trms-paper-sim") -> Section:
+    """The TRMS part: the paper-sim study on the TRMS 33-220 with its own presets.
+
+    The tuned pair (ric-ismc-tuned, dob-smc-tuned) is used when the TRMS scenarios define it (a table that
+    differs from the CE 150 preset of the same name), else the retuned TRMS presets of ``trms-hover.toml``.
+    """
+    sc, ce = load_scenario(scenario), load_scenario("paper-sim")
+    tuned = all(sc.controller_config(n) != ce.controller_config(n) for n in _TUNED)
+    pair, cfg = (_TUNED, "tuned") if tuned else (_RETUNED, "retuned")
+    why = (
+        "the TRMS tuned pair ric-ismc-tuned / dob-smc-tuned defined for the TRMS scenarios"
+        if tuned
+        else "the retuned TRMS presets ric-ismc-retuned / dob-smc-retuned of trms-hover.toml (no tuned TRMS pair "
+        "is defined yet; the CE 150 tuned presets do not apply to the TRMS)"
+    )
+    return Section(
+        name="trms",
+        title="TRMS 33-220 twin",
+        profile="trms-33-220",
+        configs={cfg: pair},
+        scenarios=(scenario,),
+        ensembles=(scenario,),
+        sim=scenario,
+        loop_psi_deg=(-10.0, 0.0, 10.0),
+        notes=(
+            f"Controllers: {why}.",
+            "The paper-literal gains are not run on the TRMS: without a lead their pitch loop has a negative "
+            "phase margin behind the 1.1 s main motor (docs/trms.md). Loops at pitch -10, 0, +10 deg: the "
+            "worst-case TRMS plant trims only within about 13 deg.",
+        ),
+    )
+
+
+def paper_sections(trms: bool = True) -> tuple[Section, ...]:
+    """The study's sections: the CE 150 and (with ``trms``) the TRMS."""
+    return (ce150_section(), trms_section()) if trms else (ce150_section(),)
+
+
+def study_seeds(n: int) -> tuple[int, ...]:
+    """The ensembles' seeds: ``SEED_BASE .. SEED_BASE + n - 1``."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ConfigError(f"seeds (the number of seeded runs per scenario and controller) must be >= 1, got {n!r}")
+    return tuple(range(SEED_BASE, SEED_BASE + int(n)))
 
 
 @dataclass
 class StudyRuns:
-    """What :func:`run_study` wrote: the plan, one log per run, ``run.log``."""
+    """What :func:`run_study` wrote: the plan, the logs, the ensembles, ``run.log``."""
 
     out_dir: Path
     plan: StudyPlan
     plan_file: Path
-    logs: dict[tuple[str, str], Path]
+    logs: dict[tuple[str, str, str], Path]  # (scenario, controller, kind) -> log
     runs: list[dict[str, Any]]
     run_log: Path
-    results: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)  # as simulated
+    results: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)  # detailed, as simulated
+    ensembles: dict[tuple[str, str], Path] = field(default_factory=dict)
+    wall_time: float = 0.0
 
 
 @dataclass
 class StudyOutput:
-    """What :func:`run_paper_study` wrote and found; ``rows``, ``findings`` and ``figures`` come from the logs."""
+    """What :func:`run_paper_study` wrote and found; ``rows``, ``claims`` and ``figures`` come from the files."""
 
     out_dir: Path
     rows: list[dict[str, Any]]
-    findings: list[dict[str, str]]
+    claims: list[dict[str, Any]]
     figures: list[dict[str, Any]]
-    logs: dict[tuple[str, str], Path]
+    logs: dict[tuple[str, str, str], Path]
     runs: list[dict[str, Any]]
     metrics_csv: Path
+    claims_csv: Path
     report: Path
     run_log: Path
-    # as simulated (decimated by log_every); the report was built from the logs, not from these
+    plan_file: Path
     results: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)
-    plan_file: Path | None = None
-    claims_csv: Path | None = None
-
-
-def plan_runs(scenarios: Sequence[str], configs: Mapping[str, tuple[str, ...]]) -> list[tuple[str, str]]:
-    """The (scenario, controller) runs of a study, each controller once per scenario, in order."""
-    ctrls: list[str] = []
-    for pair in configs.values():
-        ctrls += [c for c in pair if c not in ctrls]
-    return [(s, c) for s in scenarios for c in ctrls]
+    run_wall_time: float = 0.0
+    report_wall_time: float = 0.0
 
 
 class _RunLog:
@@ -109,137 +181,356 @@ class _RunLog:
             fh.write(f"{stamp}  {msg}\n")
 
 
-def _resolve(
-    scenarios: Sequence[str], configs: Mapping[str, tuple[str, str]], duration_scale: float
-) -> dict[str, Scenario]:
-    """Given scenario name or path -> scaled scenario; every controller checked against every scenario."""
-    if not duration_scale > 0:
-        raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
-    resolved: dict[str, Scenario] = {}
-    for name in scenarios:
-        base = load_scenario(name)
-        resolved[name] = load_scenario(name, {"duration": base.duration * duration_scale})
-    names = [sc.name for sc in resolved.values()]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ConfigError(f"scenarios: two scenarios are named {dup[0]!r} (their logs would collide)")
-    for s, c in plan_runs(scenarios, configs):
-        resolved[s].controller_config(c)
-    return resolved
+def _scaled(name: str, duration_scale: float, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Scenario ``name`` with its duration and its ballast move time scaled by ``duration_scale``."""
+    base = load_scenario(name)
+    over: dict[str, Any] = {"duration": base.duration * duration_scale, **(overrides or {})}
+    if base.profile.has_ballast and base.ballast.move_time >= 0:
+        over["ballast"] = {"move_time": base.ballast.move_time * duration_scale}
+    return load_scenario(name, over)
+
+
+def _resolve(sections: Sequence[Section], duration_scale: float) -> tuple[tuple[Section, ...], dict[str, Scenario]]:
+    """Sections with resolved scenario names, and resolved name -> scaled scenario; every controller checked
+    against every scenario of its section (a typo fails here, before any run)."""
+    if not (isinstance(duration_scale, (int, float)) and duration_scale > 0 and math.isfinite(duration_scale)):
+        raise ConfigError(f"duration_scale must be a finite number > 0, got {duration_scale!r}")
+    if not sections:
+        raise ConfigError("sections: a study needs at least one section")
+    scenarios: dict[str, Scenario] = {}
+    given_to_name: dict[str, str] = {}
+    out = []
+    for sec in sections:
+        for given in dict.fromkeys((*sec.scenarios, *sec.ensembles, sec.sim, *(() if sec.ballast is None
+                                                                             else (sec.ballast,)))):  # fmt: skip
+            if given in given_to_name:
+                continue
+            sc = _scaled(given, duration_scale)
+            if sc.name in scenarios:
+                raise ConfigError(f"scenarios: two scenarios are named {sc.name!r} (their logs would collide)")
+            scenarios[sc.name], given_to_name[given] = sc, sc.name
+        for key, value, pool in (("sim", sec.sim, sec.scenarios), ("ballast", sec.ballast, sec.scenarios)):
+            if value is not None and value not in pool:
+                raise ConfigError(f"section {sec.name}: {key} must be one of its scenarios {list(pool)}, got {value!r}")
+        for value in sec.ensembles:
+            if value not in sec.scenarios:
+                raise ConfigError(f"section {sec.name}: ensembles must be among its scenarios, got {value!r}")
+        if not sec.configs:
+            raise ConfigError(f"section {sec.name}: configs is empty")
+        for s in sec.scenarios:
+            for c in sec.controllers:
+                scenarios[given_to_name[s]].controller_config(c)
+        name = given_to_name
+        zoom = None
+        if sec.ballast is not None:
+            b = scenarios[name[sec.ballast]]
+            if b.profile.has_ballast and 0 <= b.ballast.move_time < b.duration:
+                m = b.ballast.move_time
+                zoom = (max(0.0, m + ZOOM[0] * duration_scale), min(b.duration, m + ZOOM[1] * duration_scale))
+        out.append(dataclasses.replace(
+            sec, scenarios=tuple(name[s] for s in sec.scenarios), ensembles=tuple(name[s] for s in sec.ensembles),
+            sim=name[sec.sim], ballast=None if sec.ballast is None else name[sec.ballast], zoom=zoom,
+            configs={k: tuple(v) for k, v in sec.configs.items()},
+        ))  # fmt: skip
+    return tuple(out), scenarios
+
+
+def _plan(
+    sections: tuple[Section, ...],
+    title: str,
+    seeds: tuple[int, ...],
+    duration_scale: float,
+    log_every: int,
+    map_quick: bool | None,
+    loops: bool,
+) -> StudyPlan:
+    from .. import __version__
+
+    runs: list[RunEntry] = []
+    ens: list[EnsembleEntry] = []
+    for sec in sections:
+        for s in sec.scenarios:
+            runs += [RunEntry(s, c, f"{s}__{c}.parquet", "detail") for c in sec.controllers]
+        if sec.zoom is not None and sec.ballast is not None:
+            b = sec.ballast
+            runs += [RunEntry(b, c, f"zoom/{b}__{c}__zoom.parquet", "zoom") for c in sec.controllers]
+        for s in sec.ensembles:
+            ens += [EnsembleEntry(s, c, f"ensembles/{s}__{c}.parquet", f"ensembles/{s}__{c}") for c in sec.controllers]
+    has_ce150 = any(sec.profile == "ce150" for sec in sections)
+    return StudyPlan(
+        title=title, sections=sections, runs=tuple(runs), ensembles=tuple(ens), seeds=seeds,
+        duration_scale=float(duration_scale), log_every=int(log_every), band_hz=BAND_HZ, margin_rel=0.05,
+        map_dir="../map" if map_quick is not None and has_ce150 else None, map_quick=bool(map_quick),
+        loops=LOOPS_FILE if loops else None, version=__version__,
+    )  # fmt: skip
+
+
+def _first_difference(old: Any, new: Any, where: str = "") -> str:
+    """The first field where two JSON values differ (for the resume error)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        for k in list(dict.fromkeys([*old, *new])):
+            if old.get(k) != new.get(k):
+                return _first_difference(old.get(k), new.get(k), f"{where}.{k}" if where else k)
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        for i, (a, b) in enumerate(zip(old, new, strict=True)):
+            if a != b:
+                return _first_difference(a, b, f"{where}[{i}]")
+    return f"{where or 'plan'}: {json.dumps(old)[:60]} -> {json.dumps(new)[:60]}"
+
+
+def _prepare_folder(out: Path, plan: StudyPlan, force: bool, log: Callable[[str], None]) -> bool:
+    """Check an existing study in ``out``: True to resume it (same plan); with ``force`` remove it first."""
+    plan_file = out / "logs" / PLAN_FILE
+    if not plan_file.is_file():
+        return False
+    if force:
+        for sub in ("logs", "map"):
+            if (out / sub).is_dir():
+                shutil.rmtree(out / sub)
+        log("force: removed the previous logs/ and map/")
+        return False
+    try:
+        old = json.loads(plan_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        old = None
+    if old == plan.as_dict():
+        log("resuming: the folder holds the same plan; files present are kept")
+        return True
+    why = "unreadable" if old is None else _first_difference(old, plan.as_dict())
+    raise ConfigError(f"{plan_file}: the folder holds a different study ({why}); pass --force (force=True) to "
+                      "replace it, or choose another output folder")  # fmt: skip
+
+
+def _slice(r: SimResult, t0: float, t1: float) -> SimResult:
+    """The rows of ``r`` with t in [t0, t1] (the last row alone when the run stopped before t0)."""
+    idx = np.flatnonzero((r.t >= t0 - 1e-9) & (r.t <= t1 + 1e-9))
+    if idx.size == 0:
+        idx = np.array([r.t.size - 1])
+    k = slice(int(idx[0]), int(idx[-1]) + 1)
+    return dataclasses.replace(r, t=r.t[k], ref=r.ref[k], y=r.y[k], x=r.x[k], u=r.u[k], diag=r.diag[k],
+                               torques=r.torques[k], stops=r.stops[k])  # fmt: skip
+
+
+def _json_num(v: float) -> float | str:
+    return float(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+
+
+def _loop_entry(task: tuple[str, Scenario, str, float, list[float]]) -> dict[str, Any]:
+    """One entry of ``loops.json``: :func:`~ricsmc.analysis.loop.loop_analysis` of a controller at an elevation,
+    margins and Bode data per axis, or the error that stopped it (a Python law step, a point that does not trim)."""
+    from ..analysis.loop import loop_analysis
+
+    section, sc, c, psi, w = task
+    e: dict[str, Any] = {"section": section, "scenario": sc.name, "controller": c, "psi_deg": psi, "phi_deg": 0.0,
+                         "error": None}  # fmt: skip
+    try:
+        la = loop_analysis(sc, c, math.radians(psi))
+    except Exception as exc:
+        e["error"] = f"{type(exc).__name__}: {exc}"
+        return e
+    e["stable"] = bool(la.stable)
+    e["closed_loop_radius"] = _json_num(la.closed_loop_radius)
+    e["margins"] = [{k: _json_num(v) for k, v in m.items()} for m in la.margins]
+    bode = []
+    for axis in (0, 1):
+        mag, ph = la.bode(axis, np.asarray(w))
+        bode.append({"mag": [_json_num(v) for v in mag], "phase_deg": [_json_num(v) for v in ph]})
+    e["bode"] = bode
+    return e
+
+
+def _loops(plan: StudyPlan, scenarios: Mapping[str, Scenario], path: Path, workers: int | None,
+           log: Callable[[str], None]) -> Path:  # fmt: skip
+    """``loops.json``: :func:`_loop_entry` of every controller of every section at its ``loop_psi_deg`` (the
+    nominal plant of the section's sim scenario), on ``workers`` processes (in this process for 1)."""
+    from ..sim._ensemble_workers import _context, local_cores
+
+    omegas: dict[str, list[float]] = {}
+    tasks = []
+    for sec in plan.sections:
+        sc = scenarios[sec.sim]
+        omegas[sec.name] = [float(v) for v in np.geomspace(0.1, 0.95 * math.pi / sc.Ts, 240)]
+        tasks += [(sec.name, sc, c, float(psi), omegas[sec.name]) for c in sec.controllers for psi in sec.loop_psi_deg]
+    n = min(len(tasks), local_cores() if workers is None else workers)
+    if n <= 1:
+        entries = [_loop_entry(t) for t in tasks]
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(n, mp_context=_context()) as pool:
+            entries = list(pool.map(_loop_entry, tasks))
+    for e in entries:
+        if e["error"]:
+            log(f"loops {e['section']} {e['controller']} at {e['psi_deg']:g} deg: {e['error']}")
+    doc = {"format": LOOPS_FORMAT, "omega": omegas, "entries": entries,
+           "note": "loop_analysis: nominal plant, switching term left out (lambda2 = 0), loop broken at the "
+                   "plant input of each axis with the other loop closed"}  # fmt: skip
+    path.write_text(json.dumps(doc) + "\n", encoding="utf-8")
+    return path
 
 
 def run_study(
     out_dir: str | Path,
     progress: Callable[[str], Any] | None = None,
+    *,
+    seeds: int = DEFAULT_SEEDS,
+    workers: int | None = None,
     log_every: int = 10,
     duration_scale: float = 1.0,
-    scenarios: Sequence[str] = PAPER_SCENARIOS,
-    configs: Mapping[str, tuple[str, str]] | None = None,
-    angles_from: str | None = None,
-    errors_from: str | None = None,
+    sections: Sequence[Section] | None = None,
+    map_quick: bool | None = False,
+    loops: bool = True,
+    force: bool = False,
     title: str = PAPER_TITLE,
 ) -> StudyRuns:
-    """The run phase: simulate every (scenario, controller) and write its log, the plan and ``run.log``.
+    """The run phase: detailed runs, zoom logs, seeded ensembles, loops and the map, then nothing else.
 
     Parameters
     ----------
-    out_dir : study folder (created); logs and ``study.json`` go to ``out_dir/logs``.
-    progress : called with one line per run event ("start ...", "ok ...", "diverged ..."); the first word
-        names the event.
-    log_every : the compiled loop logs every ``log_every``-th period (metrics use every period).
-    duration_scale : factor on every scenario's duration (shorter runs for tests).
-    scenarios : scenario names or TOML paths.
-    configs : configuration name -> (RIC-ISMC name, DOB-SMC name); default :data:`PAPER_CONFIGS`.
-    angles_from, errors_from : scenario (as given) of Figs. 8-9 and of Figs. 10-12 (default: first, last).
+    out_dir : study folder (created); files go to ``out_dir/logs`` and ``out_dir/map``.
+    progress : called with one line per event; the first word names it: "start", "ok", "degraded",
+        "diverged" (a detailed or zoom run), "runs K ..." (K more ensemble runs done), "ensemble", "loops",
+        "map", "reused".
+    seeds : number of seeded runs per ensemble (seeds :func:`study_seeds`), the same for every controller.
+    workers : processes of the ensembles (default: every core this process may use).
+    log_every : decimation of the detailed logs (metrics use every period).
+    duration_scale : factor on every scenario's duration and ballast move time (short runs for tests).
+    sections : the study's sections (default :func:`paper_sections`); scenario names or TOML paths.
+    map_quick : the map's grids (True: CI-scale, False: the full map); None: no map.
+    loops : write ``loops.json``.
+    force : replace a study of another plan in ``out_dir`` (default: resume the same plan, refuse another).
     title : title of the report.
     """
-    from .. import __version__
-
-    configs = dict(PAPER_CONFIGS if configs is None else configs)
+    t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     log = _RunLog(out / "run.log")
     notify = progress or (lambda _msg: None)
-    angles_from = angles_from or scenarios[0]
-    errors_from = errors_from or scenarios[-1]
-    log(
-        f"study started: ricsmc {__version__}, scenarios {', '.join(scenarios)}, configurations "
-        f"{', '.join(f'{k}={v}' for k, v in configs.items())}, duration_scale {duration_scale:g}"
-    )
-    # resolve every scenario and controller first: a typo fails here, not after an hour of runs
     try:
-        resolved = _resolve(scenarios, configs, duration_scale)
-        for key, value in (("angles_from", angles_from), ("errors_from", errors_from)):
-            if value not in resolved:
-                raise ConfigError(f"{key} must be one of the study's scenarios {list(resolved)}, got {value!r}")
+        seed_list = study_seeds(seeds)
+        resolved, scenarios = _resolve(paper_sections() if sections is None else sections, duration_scale)
+        plan = _plan(resolved, title, seed_list, duration_scale, log_every, map_quick, loops)
+        if not (isinstance(log_every, int) and log_every >= 1):
+            raise ConfigError(f"log_every must be an integer >= 1, got {log_every!r}")
+        log(
+            f"study started: ricsmc {plan.version}, {len(plan.runs)} logged runs, {len(plan.ensembles)} ensembles "
+            f"of {len(seed_list)} seeds, duration_scale {duration_scale:g}, workers {workers or 'all cores'}"
+        )
+        resume = _prepare_folder(out, plan, force, log)
     except ConfigError as exc:
         log(f"configuration error: {exc}")
         raise
-    plan_given = plan_runs(scenarios, configs)
-    name = {s: sc.name for s, sc in resolved.items()}
-    plan = StudyPlan(
-        title=title,
-        scenarios=tuple(name[s] for s in scenarios),
-        configs=configs,
-        angles_from=name[angles_from],
-        errors_from=name[errors_from],
-        runs=tuple((name[s], c, f"{name[s]}__{c}.parquet") for s, c in plan_given),
-        duration_scale=float(duration_scale),
-        log_every=int(log_every),
-        version=__version__,
-    )
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     plan_file = log_dir / PLAN_FILE
     plan_file.write_text(plan.to_json(), encoding="utf-8")
-    log(f"plan written: {plan_file.relative_to(out).as_posix()} ({len(plan.runs)} runs)")
+    log(f"plan written: {plan_file.relative_to(out).as_posix()} ({len(plan.runs)} runs, {len(plan.ensembles)} "
+        "ensembles)")  # fmt: skip
+
+    def event(msg: str) -> None:
+        log(msg)
+        notify(msg)
+
     results: dict[tuple[str, str], SimResult] = {}
-    logs: dict[tuple[str, str], Path] = {}
+    logs: dict[tuple[str, str, str], Path] = {}
     runs: list[dict[str, Any]] = []
-    for i, ((s, c), (sname, _, fname)) in enumerate(zip(plan_given, plan.runs, strict=True), 1):
-        sc = resolved[s]
-        msg = f"start {s} / {c} ({i}/{len(plan.runs)}, {sc.duration:g} s simulated)"
-        log(msg)
-        notify(msg)
+    zoom_of = {sec.ballast: sec.zoom for sec in plan.sections if sec.zoom is not None}
+    for i, entry in enumerate(plan.runs, 1):
+        path = log_dir / entry.log
+        key = (entry.scenario, entry.controller, entry.kind)
+        what = f"{entry.scenario} / {entry.controller}" + (" (zoom)" if entry.kind == "zoom" else "")
+        if resume and path.is_file():
+            logs[key] = path
+            event(f"reused {what}: {path.relative_to(out).as_posix()}")
+            continue
+        sc = scenarios[entry.scenario]
+        event(f"start {what} ({i}/{len(plan.runs)}, {sc.duration:g} s simulated)")
         try:
-            r = simulate(sc, controller=c, raise_on_failure=False, log_every=log_every)
+            every = 1 if entry.kind == "zoom" else log_every
+            r = simulate(sc, controller=entry.controller, raise_on_failure=False, log_every=every)
         except Exception as exc:
-            log(f"error {s} / {c}: {type(exc).__name__}: {exc}")
+            log(f"error {what}: {type(exc).__name__}: {exc}")
             raise
-        path = write_log(r, log_dir / fname, "parquet")
-        results[(sname, c)], logs[(sname, c)] = r, path
-        rel = path.relative_to(out).as_posix()
-        if r.status == "ok":
-            msg = f"ok {s} / {c} in {r.wall_time:.2f} s wall, log {rel}"
-        elif r.status == "degraded":
-            msg = f"degraded {s} / {c} in {r.wall_time:.2f} s wall: {'; '.join(r.status_reasons)}; log {rel}"
+        if entry.kind == "zoom":
+            t0, t1 = zoom_of[entry.scenario]
+            written = write_log(_slice(r, t0, t1), path, "parquet")
         else:
-            msg = f"{r.status} {s} / {c}: {r.message}; partial log {rel}"
-        log(msg)
-        notify(msg)
-        runs.append({"scenario": sname, "controller": c, "status": r.status, "message": r.message, "log": rel})
-    return StudyRuns(out, plan, plan_file, logs, runs, out / "run.log", results)
+            written = write_log(r, path, "parquet")
+            results[(entry.scenario, entry.controller)] = r
+        logs[key] = written
+        rel = written.relative_to(out).as_posix()
+        if r.status == "ok":
+            msg = f"ok {what} in {r.wall_time:.2f} s wall, log {rel}"
+        elif r.status == "degraded":
+            msg = f"degraded {what} in {r.wall_time:.2f} s wall: {'; '.join(r.status_reasons)}; log {rel}"
+        else:
+            msg = f"{r.status} {what}: {r.message}; partial log {rel}"
+        event(msg)
+        runs.append({"scenario": entry.scenario, "controller": entry.controller, "kind": entry.kind,
+                     "status": r.status, "message": r.message, "log": rel})  # fmt: skip
+    ensembles: dict[tuple[str, str], Path] = {}
+    for e in plan.ensembles:
+        table = log_dir / e.table
+        what = f"{e.scenario} / {e.controller}"
+        if resume and table.is_file():
+            ensembles[(e.scenario, e.controller)] = table
+            event(f"reused ensemble {what}: {table.relative_to(out).as_posix()}")
+            continue
+        sc = scenarios[e.scenario]
+        every = max(1, round(1.0 / (plan.band_hz * sc.Ts)))
+        sc = dataclasses.replace(sc, log_every=int(every))
+        folder = log_dir / e.logs
+        if folder.is_dir():
+            shutil.rmtree(folder)  # an interrupted ensemble's logs
+        done = [0]
+
+        def on_chunk(n_done: int, total: int, what: str = what, done: list[int] = done) -> None:
+            notify(f"runs {n_done - done[0]} {what} ({n_done}/{total})")
+            done[0] = n_done
+
+        log(f"start ensemble {what}: {len(seed_list)} seeds, random uncertainty, logs at {plan.band_hz:g} Hz")
+        ens = simulate_many(sc, e.controller, seeds=list(seed_list), workers=workers, uncertainty="random",
+                            log_dir=folder, progress=on_chunk)  # fmt: skip
+        ens.to_parquet(table)
+        ensembles[(e.scenario, e.controller)] = table
+        fails = ens.failures()
+        event(f"ensemble {what}: {ens.n_runs} runs in {ens.wall_time:.1f} s ({ens.backend}), "
+              f"{len(fails)} did not finish, {100 * ens.degraded_rate:.0f} % degraded; "
+              f"{table.relative_to(out).as_posix()}")  # fmt: skip
+    if plan.loops is not None:
+        path = log_dir / plan.loops
+        if resume and path.is_file():
+            event(f"reused loops {path.relative_to(out).as_posix()}")
+        else:
+            t0 = time.perf_counter()
+            _loops(plan, scenarios, path, workers, log)
+            event(f"loops written: {path.relative_to(out).as_posix()} in {time.perf_counter() - t0:.1f} s")
+    if plan.map_dir is not None:
+        from ..analysis.paper_map import map_section
+
+        t0 = time.perf_counter()
+        folder = (log_dir / plan.map_dir).resolve()
+        section = map_section(folder, quick=plan.map_quick)
+        event(f"map written: {len(section['figures'])} figures in {folder.name}/ in {time.perf_counter() - t0:.1f} s")
+    wall = time.perf_counter() - t_start
+    log(f"run phase finished in {wall:.1f} s")
+    return StudyRuns(out, plan, plan_file, logs, runs, out / "run.log", results, ensembles, wall)
 
 
 def run_paper_study(
     out_dir: str | Path,
     progress: Callable[[str], Any] | None = None,
-    log_every: int = 10,
-    duration_scale: float = 1.0,
-    scenarios: Sequence[str] = PAPER_SCENARIOS,
-    configs: Mapping[str, tuple[str, str]] | None = None,
-    angles_from: str | None = None,
-    errors_from: str | None = None,
+    **kwargs: Any,
 ) -> StudyOutput:
-    """Run the paper study (:func:`run_study`), then build its report from the logs alone.
-
-    Parameters are those of :func:`run_study`; ``progress`` also gets "figures written" and "report written".
-    """
-    done = run_study(out_dir, progress, log_every, duration_scale, scenarios, configs, angles_from, errors_from)
+    """Run the paper study (:func:`run_study`, keyword arguments as there), then build its report from the
+    files alone; ``progress`` also gets "figures written" and "report written"."""
+    done = run_study(out_dir, progress, **kwargs)
     log = _RunLog(done.run_log)
+    t0 = time.perf_counter()
     rep = build_report(done.out_dir, done.out_dir, progress=progress, log=log)
-    log("study finished")
+    report_wall = time.perf_counter() - t0
+    log(f"study finished (run phase {done.wall_time:.1f} s, report phase {report_wall:.1f} s)")
     return StudyOutput(
-        done.out_dir, rep.rows, rep.findings, rep.figures, done.logs, rep.runs, rep.metrics_csv, rep.report,
-        done.run_log, done.results, done.plan_file, rep.claims_csv,
+        done.out_dir, rep.rows, rep.claims, rep.figures, done.logs, rep.runs, rep.metrics_csv, rep.claims_csv,
+        rep.report, done.run_log, done.plan_file, done.results, done.wall_time, report_wall,
     )  # fmt: skip

@@ -11,8 +11,13 @@ to the scale of B: margin = margin_rel * median(|m_B|) (plus ``margin_abs``). Th
 * ``inconclusive`` otherwise (the interval straddles a margin: more seeds would be needed).
 
 A single seed gives a degenerate interval [d, d]; the verdict is then only as good as that one run, and the
-report says n = 1. Non-finite pairs (a diverged run's NaN metric) are not dropped silently: they are counted
-and make the verdict ``inconclusive`` unless the caller maps them first (e.g. a diverged run counts as +inf).
+report says n = 1. Non-finite pairs (a diverged run's NaN metric) are not dropped silently: by default
+(``nonfinite="inconclusive"``) they are counted and make the verdict ``inconclusive``. With
+``nonfinite="worst"`` a non-finite value (NaN or +-inf: a run that failed, a step that never settled) counts
+as +inf, worse than any finite value: the pair's difference is +inf or -inf, or 0 when both failed, and the
+pair stays in the median and the bootstrap (the margin uses the finite values of B). A median or an interval
+end may then be infinite; the bootstrap quantiles are then taken without interpolation (inverted CDF), so an
+end is a resampled median, never a blend of an infinite and a finite one.
 """
 
 from __future__ import annotations
@@ -65,6 +70,7 @@ def compare_paired(
     level: float = 0.95,
     n_boot: int = 4000,
     seed: int = 0,
+    nonfinite: str = "inconclusive",
 ) -> Comparison:
     """Paired comparison "a lower than b" of metric values per seed (see the module docstring).
 
@@ -76,6 +82,8 @@ def compare_paired(
     level : two-sided confidence level of the percentile bootstrap, in (0, 1).
     n_boot : bootstrap resamples, >= 100.
     seed : seed of the resampling.
+    nonfinite : ``"inconclusive"`` (drop non-finite pairs, count them, verdict inconclusive) or ``"worst"``
+        (a non-finite value counts as +inf; see the module docstring).
     """
     a = np.asarray(a, dtype=np.float64).ravel()
     b = np.asarray(b, dtype=np.float64).ravel()
@@ -89,7 +97,11 @@ def compare_paired(
         raise ValueError(f"level must be in (0, 1), got {level}")
     if n_boot < 100:
         raise ValueError(f"n_boot must be >= 100, got {n_boot}")
+    if nonfinite not in ("inconclusive", "worst"):
+        raise ValueError(f"nonfinite must be 'inconclusive' or 'worst', got {nonfinite!r}")
     ok = np.isfinite(a) & np.isfinite(b)
+    if nonfinite == "worst" and not ok.all():
+        return _compare_worst(a, b, margin_rel, margin_abs, level, n_boot, seed)
     bad = int(a.size - np.count_nonzero(ok))
     a, b = a[ok], b[ok]
     nan = float("nan")
@@ -117,6 +129,44 @@ def compare_paired(
     else:
         verdict = "inconclusive"
     return Comparison(int(d.size), bad, float(np.median(a)), float(np.median(b)), med, lo, hi, margin, level, verdict)
+
+
+_BIG = 1e300  # stand-in for +inf inside the arithmetic (differences of two failures are then 0, not NaN)
+
+
+def _compare_worst(
+    a: np.ndarray, b: np.ndarray, margin_rel: float, margin_abs: float, level: float, n_boot: int, seed: int
+) -> Comparison:
+    """:func:`compare_paired` with ``nonfinite="worst"`` when some value is not finite (module docstring)."""
+    fa, fb = ~np.isfinite(a), ~np.isfinite(b)
+    bad = int(np.count_nonzero(fa | fb))
+    a2, b2 = np.where(fa, _BIG, a), np.where(fb, _BIG, b)
+    d = a2 - b2  # BIG - BIG = 0: both failed, neither is better on that seed
+
+    def back(v: float) -> float:  # every value derived from a BIG is >= BIG / 2 in magnitude
+        return math.copysign(math.inf, v) if abs(v) > 1e299 else float(v)
+
+    finite_b = np.abs(b[~fb])
+    margin = margin_rel * (float(np.median(finite_b)) if finite_b.size else 0.0) + margin_abs
+    med = back(float(np.median(d)))
+    if d.size == 1:
+        lo = hi = med
+    else:
+        rng = np.random.default_rng(seed)
+        idx = rng.integers(0, d.size, size=(n_boot, d.size))
+        boot = np.median(d[idx], axis=1)
+        alpha = (1.0 - level) / 2.0
+        lo, hi = (back(float(v)) for v in np.quantile(boot, [alpha, 1.0 - alpha], method="inverted_cdf"))
+    if hi < -margin:
+        verdict = "yes"
+    elif lo > margin:
+        verdict = "no"
+    elif -margin <= lo and hi <= margin:
+        verdict = "tie"
+    else:
+        verdict = "inconclusive"
+    return Comparison(int(d.size), bad, back(float(np.median(a2))), back(float(np.median(b2))), med, lo, hi, margin,
+                      level, verdict)  # fmt: skip
 
 
 def fraction_true(flags: Sequence[bool]) -> tuple[float, float, float]:
