@@ -245,7 +245,7 @@ def params_for(cfg: MpcConfig, model: DesignModel, ts: float, path: str = "contr
     return _design_cached(cfg, model.params, float(model.u0[2]), float(ts), path, model.profile.name)
 
 
-def solve_point(P: MpcParams, j: int, S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
+def solve_point(P: MpcParams, j: int, S: np.ndarray, r: np.ndarray) -> tuple[np.ndarray | None, Any]:
     """Update the QP of design point ``j`` for the estimate in ``S`` and the reference ``r`` (3, 3), warm-start it
     from the solution kept in ``S`` and solve. Returns (v_0 + u0 or None, the OSQP result)."""
     pt = P.points[j]

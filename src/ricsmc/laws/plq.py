@@ -163,7 +163,10 @@ def _newton(F: np.ndarray, a: np.ndarray, b: np.ndarray, co: np.ndarray, q: np.n
         return j, None if g is None else (g * scale).ravel()
 
     v = (F / scale).ravel()
-    j, g = fun(v)
+    j, g0 = fun(v)
+    if g0 is None:
+        raise ValueError("plq: the output-feedback cost has no gradient at the initial gain (closed loop unstable)")
+    g: np.ndarray = g0
     mu = 1e-3
     it = 0
     for it in range(1, maxit + 1):  # noqa: B007
@@ -187,6 +190,8 @@ def _newton(F: np.ndarray, a: np.ndarray, b: np.ndarray, co: np.ndarray, q: np.n
             mu *= 4.0
             if mu > 1e8:
                 return v.reshape(2, NO) * scale, j, it
+        if gn is None:  # a finite cost below j has a gradient; kept for the type checker
+            break
         rel = (j - jn) / j
         v, j, g = v + d, jn, gn
         mu = max(mu / 4.0, 1e-10)

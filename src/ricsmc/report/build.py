@@ -28,6 +28,7 @@ import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -316,41 +317,41 @@ def _section_figures(
         def add(fname: str, title: str, key: str, draw: Callable[[Path, str], Any], cfg: str = cfg) -> None:
             _fig(figs, out, f"{prefix}{fname}_{cfg}.png", f"{title}, {cfg}", _CAPTIONS[key], sec.name, cfg, draw)
 
-        add("fig08_elevation", f"Elevation, {sec.sim}", "fig08", lambda p, t, r=sim: F.fig_angles(r, "psi", p, t))
-        add("fig09_azimuth", f"Azimuth, {sec.sim}", "fig09", lambda p, t, r=sim: F.fig_angles(r, "phi", p, t))
+        add("fig08_elevation", f"Elevation, {sec.sim}", "fig08", partial(F.fig_angles, sim, "psi"))
+        add("fig09_azimuth", f"Azimuth, {sec.sim}", "fig09", partial(F.fig_angles, sim, "phi"))
         if sec.ballast is not None:
             bal = {c: results[(sec.ballast, c, "detail")] for c in pair}
             b = sec.ballast
             add("fig10_elevation_error", f"Elevation error, {b}", "fig10",
-                lambda p, t, r=bal: F.fig_errors(r, "psi", p, t))  # fmt: skip
+                partial(F.fig_errors, bal, "psi"))  # fmt: skip
             add("fig11_azimuth_error", f"Azimuth error, {b}", "fig11",
-                lambda p, t, r=bal: F.fig_errors(r, "phi", p, t))  # fmt: skip
+                partial(F.fig_errors, bal, "phi"))  # fmt: skip
             add("fig12_inputs", f"Inputs, {b}", "fig12",
-                lambda p, t, r=bal: F.fig_inputs_side(r, p, t, zoom=sec.zoom))  # fmt: skip
+                partial(F.fig_inputs_side, bal, zoom=sec.zoom))  # fmt: skip
             if sec.zoom is not None:
                 zoom = {c: results[(b, c, "zoom")] for c in pair}
                 z0, z1 = sec.zoom
                 add("fig12_zoom", f"Inputs at the full rate, {b}, {z0:g}-{z1:g} s", "fig12z",
-                    lambda p, t, r=zoom: F.fig_inputs_zoom(r, p, t))  # fmt: skip
+                    partial(F.fig_inputs_zoom, zoom))  # fmt: skip
         src = sec.ballast or sec.sim
         runs = {c: results[(src, c, "detail")] for c in pair}
         band = {c: sigma_bands(r) for c, r in runs.items()}
         sliding = {c: [float(m["sliding_fraction"]) for m in r.metrics] for c, r in runs.items()}
         add("sigma", f"Sliding variables and their bands, {src}", "sigma",
-            lambda p, t, r=runs, b_=band, s_=sliding: F.fig_sigma_bands(r, b_, p, t, sliding=s_))  # fmt: skip
+            partial(F.fig_sigma_bands, runs, band, sliding=sliding))  # fmt: skip
         for s in sec.ensembles:
             data = {c: bands[(s, c)] for c in pair}
             move = _move_of(tables[(s, pair[0])])
             add(f"bands_{s}", f"Error over {len(plan.seeds)} seeds, {s}", "bands",
-                lambda p, t, d=data, m=move: F.fig_percentiles(d, p, t, m))  # fmt: skip
+                partial(F.fig_percentiles, data, move=move))  # fmt: skip
         if loops is not None:
             entries = [e for e in loops.get("entries", []) if e["section"] == sec.name and e["controller"] in pair]
             omega = loops.get("omega", {}).get(sec.name, [])
             add("bode", f"Loops at psi = {', '.join(f'{v:g}' for v in sec.loop_psi_deg)} deg", "bode",
-                lambda p, t, e=entries, w=omega: F.fig_bode(e, w, p, t))  # fmt: skip
+                partial(F.fig_bode, entries, omega))  # fmt: skip
         rows = [r for r in claims if r["section"] == sec.name and r["configuration"] == cfg and r["key"] != "robust"]
         add("verdicts", f"Verdicts over {len(plan.seeds)} seeds", "verdicts",
-            lambda p, t, r=rows: F.fig_verdicts(r, p, t))  # fmt: skip
+            partial(F.fig_verdicts, rows))  # fmt: skip
     return figs
 
 
@@ -549,9 +550,9 @@ def build_report(
         claims = evaluate_claims(tables, plan.sections, plan.margin_rel)
     except ValueError as exc:
         raise LogError(f"{root / PLAN_FILE}: {exc}") from None
-    claims_csv = _write_csv(out / "claims.csv", [{k: r[k] for k in CLAIM_COLUMNS} for r in claims], CLAIM_COLUMNS)
-    for r in claims:
-        note(f"claim {r['verdict']}: [{r['configuration']}] {r['claim']} / {r['scenario']} {r['metric']} {r['axis']}")
+    claims_csv = _write_csv(out / "claims.csv", [{k: c[k] for k in CLAIM_COLUMNS} for c in claims], CLAIM_COLUMNS)
+    for c in claims:
+        note(f"claim {c['verdict']}: [{c['configuration']}] {c['claim']} / {c['scenario']} {c['metric']} {c['axis']}")
     ens_rows = _ensemble_rows(tables)
     _write_csv(out / "ensembles.csv", ens_rows)
     loop_rows = _loop_rows(loops)

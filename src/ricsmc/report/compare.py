@@ -160,7 +160,7 @@ def _figures(sc: Scenario, ranked: list[str], seed: int, out: Path) -> list[dict
 
     every = max(1, math.ceil(sc.n_periods / MAX_LOG_ROWS))
     runs = {name: simulate(sc, name, seed=seed, raise_on_failure=False, log_every=every) for name in ranked}
-    specs = (
+    specs: tuple[tuple[str, str, Callable[..., Any], str | None], ...] = (
         ("compare_elevation.png", "Elevation", F.fig_angles, "psi"),
         ("compare_azimuth.png", "Azimuth", F.fig_angles, "phi"),
         ("compare_elevation_error.png", "Elevation tracking error", F.fig_errors, "psi"),

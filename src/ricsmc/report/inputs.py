@@ -179,7 +179,8 @@ class StudyPlan:
             kind = r.need(e, "kind", str, where)
             if kind not in RUN_KINDS:
                 raise LogError(f"{path}: study plan field '{where}.kind' must be one of {RUN_KINDS}, got {kind!r}")
-            runs.append(RunEntry(*(r.need(e, k, str, where) for k in ("scenario", "controller", "log")), kind))
+            runs.append(RunEntry(r.need(e, "scenario", str, where), r.need(e, "controller", str, where),
+                                 r.need(e, "log", str, where), kind))  # fmt: skip
         ens = [EnsembleEntry(*(r.need(e, k, str, f"ensembles[{i}]") for k in ("scenario", "controller", "table",
                                                                                 "logs")))
                for i, e in enumerate(r.need(d, "ensembles", list))]  # fmt: skip

@@ -159,7 +159,7 @@ class StudyOutput:
     logs: dict[tuple[str, str, str], Path]
     runs: list[dict[str, Any]]
     metrics_csv: Path
-    claims_csv: Path
+    claims_csv: Path | None
     report: Path
     run_log: Path
     plan_file: Path
@@ -227,6 +227,9 @@ def _resolve(
                 raise ConfigError(f"section {sec.name}: ensembles must be among its scenarios, got {value!r}")
         if not sec.configs:
             raise ConfigError(f"section {sec.name}: configs is empty")
+        for k, v in sec.configs.items():
+            if len(v) != 2:
+                raise ConfigError(f"section {sec.name}: configs[{k!r}] must be a pair (RIC law, DOB law), got {v!r}")
         for s in sec.scenarios:
             for c in sec.controllers:
                 scenarios[given_to_name[s]].controller_config(c)
@@ -240,7 +243,7 @@ def _resolve(
         out.append(dataclasses.replace(
             sec, scenarios=tuple(name[s] for s in sec.scenarios), ensembles=tuple(name[s] for s in sec.ensembles),
             sim=name[sec.sim], ballast=None if sec.ballast is None else name[sec.ballast], zoom=zoom,
-            configs={k: tuple(v) for k, v in sec.configs.items()},
+            configs={k: (str(v[0]), str(v[1])) for k, v in sec.configs.items()},
         ))  # fmt: skip
     return tuple(out), scenarios
 

@@ -189,7 +189,7 @@ def _compare_worst(
                       level, verdict)  # fmt: skip
 
 
-def fraction_true(flags: Sequence[bool]) -> tuple[float, float, float]:
+def fraction_true(flags: Sequence[bool] | np.ndarray) -> tuple[float, float, float]:
     """Fraction of True and its Wilson score interval at 95 % (for absolute claims over seeds)."""
     x = np.asarray(flags, dtype=bool)
     n = x.size

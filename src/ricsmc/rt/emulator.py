@@ -114,7 +114,7 @@ class EmulatedMF624:
         self.cfg = cfg
         self._y = np.zeros(2)
         self._u = np.zeros(3)
-        self._twin_t0 = None
+        self._twin_t0: int | None = None
         self.twin.sense(self._y)
         self._set_encoders()
 

@@ -47,7 +47,7 @@ __all__ = ["run_realtime", "RtResult", "STOP_KINDS"]
 
 #: why a run ended (``realtime.stop_kind`` in the log)
 STOP_KINDS = ("completed", "signal", "controller", "nonfinite", "envelope", "backend", "overrun", "watchdog", "estop")
-_SIGNAL_NAMES = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
+_SIGNAL_NAMES: dict[int, str] = {int(signal.SIGINT): "SIGINT", int(signal.SIGTERM): "SIGTERM"}
 
 
 class _Stop(Exception):
@@ -268,7 +268,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
             clock.sleep_until(deadline)
             wake = now()
             if signals:
-                raise _Stop("signal", f"{_SIGNAL_NAMES.get(signals[0], signals[0])} received")
+                raise _Stop("signal", f"{_SIGNAL_NAMES.get(signals[0], str(signals[0]))} received")
             t = k * ts
             try:
                 be.read(k, y)

@@ -25,7 +25,7 @@ class TwinBackend(Backend):
 
     def __init__(self, arg: str = "", cfg: Any = None):
         self.plant: TwinPlant | None = None
-        self.state = None
+        self.state: np.ndarray = np.zeros(0)
         self.hit = 0
         self.u = np.zeros(3)
 

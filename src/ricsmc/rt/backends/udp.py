@@ -43,12 +43,12 @@ class UdpBackend(Backend):
             raise ConfigError(str(exc)) from None
         self.cfg = cfg.udp
         self.sock: socket.socket | None = None
-        self.state = None
+        self.state: np.ndarray = np.zeros(0)
         self.hit = 0
         self.buf = bytearray(2048)
         self.cmd = bytearray(P.HEADER.size + P.CMD_FMT.size)
-        self.c = {"received": 0, "duplicated": 0, "reordered": 0, "late": 0, "lost": 0, "held_periods": 0,
-                  "stale_max_s": 0.0}  # fmt: skip
+        self.c: dict[str, float] = {"received": 0, "duplicated": 0, "reordered": 0, "late": 0, "lost": 0,
+                                    "held_periods": 0, "stale_max_s": 0.0}  # fmt: skip
         self.server_stats: dict[str, Any] = {}
         self.ages = np.zeros(200_000)
         self.n_ages = 0
@@ -229,7 +229,7 @@ class UdpBackend(Backend):
         return {"kind": "udp", "host": self.addr[0], "port": self.addr[1]}
 
     def counters(self) -> dict[str, Any]:
-        out = dict(self.c)
+        out: dict[str, Any] = dict(self.c)
         if self.n_ages:
             a = self.ages[: self.n_ages]
             out["age_p50_s"], out["age_p99_s"], out["age_max_s"] = (
