@@ -30,6 +30,14 @@ def paper(
     ] = None,
     quick_map: Annotated[bool, typer.Option("--quick-map", help="the map on its CI-scale grids")] = False,
     force: Annotated[bool, typer.Option("--force", help="replace a study of another plan in --out")] = False,
+    baseline_seeds: Annotated[
+        int,
+        typer.Option(
+            "--baseline-seeds",
+            min=0,
+            help="seeds of the literature baselines (every controller ranked on each sim scenario); 0: none",
+        ),
+    ] = 8,
 ) -> None:
     """Run the paper study, then build its report from the files alone.
 
@@ -70,7 +78,7 @@ def paper(
 
             res = run_paper_study(out, progress=hook, seeds=seeds, workers=workers, log_every=log_every,
                                   duration_scale=duration_scale, map_quick=quick_map, force=force,
-                                  plant=plant_table)  # fmt: skip
+                                  plant=plant_table, baseline_seeds=baseline_seeds)  # fmt: skip
     except ConfigError as exc:
         raise _fail(f"{exc} (see {out / 'run.log'})") from None
     console.print(_metrics_table(res.rows, "detailed runs (each scenario's seed)", with_run=True))

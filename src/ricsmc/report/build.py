@@ -41,6 +41,7 @@ from . import figures as F
 from . import html as H
 from .claims import CLAIM_COLUMNS, ROBUST_TARGET, SETTLE_DEG, evaluate_claims
 from .inputs import PLAN_FILE, LogError, Section, StudyPlan, find_inputs, load_ensemble, load_log
+from .literature import baselines_blocks, csv_name, read_baselines
 
 __all__ = ["build_report", "ReportOutput", "write_metrics_csv", "error_bands", "sigma_bands"]
 
@@ -71,6 +72,7 @@ class ReportOutput:
     report: Path
     zoom: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)
     ensembles: dict[tuple[str, str], Any] = field(default_factory=dict, repr=False)
+    baselines: list[Any] = field(default_factory=list, repr=False)  # literature.BaselineSection per section
 
 
 def _fmt(v: Any) -> str:
@@ -385,7 +387,7 @@ def _study_page(
     plan: StudyPlan, out: Path, rows: Sequence[Mapping[str, Any]], steps: Sequence[Mapping[str, Any]],
     claims: Sequence[Mapping[str, Any]], figs: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]],
     ens_rows: Sequence[Mapping[str, Any]], loop_rows: Sequence[Mapping[str, Any]], map_info: Mapping[str, Any] | None,
-    scenarios: Mapping[str, Any], where: str, tables: Mapping[tuple[str, str], Any],
+    scenarios: Mapping[str, Any], where: str, tables: Mapping[tuple[str, str], Any], extra: Sequence[str] = (),
 ) -> list[str]:  # fmt: skip
     n = len(plan.seeds)
     levels = " / ".join(f"±{100 * v:g} %" for v in sorted({e.scenario.uncertainty.level for e in tables.values()}))
@@ -453,6 +455,7 @@ def _study_page(
             for f in map_info["files"]:
                 blocks.append(H.figure(f, f"Map: {f}", "From ricsmc.analysis.paper_map (map/ of the study; "
                                        f"{'quick' if plan.map_quick else 'full'} grids).", out))  # fmt: skip
+    blocks += extra  # e.g. the literature baselines (ricsmc.report.literature)
     blocks += [
         "<h2>Metrics of the detailed runs</h2><p class='note'>At each scenario's own seed (paper-sim and "
         "paper-ballast-robust: the named worst case of the uncertainty). The columns that fit a screen, angles in "
@@ -527,6 +530,7 @@ def build_report(
     tables = {(e.scenario, e.controller): load_ensemble(root / e.table, e.scenario, e.controller, plan.seeds)
               for e in plan.ensembles}  # fmt: skip
     loops = _read_loops(root / plan.loops) if plan.loops else None
+    baselines = read_baselines(root)  # None for a study without the literature baselines
     map_json = (root / plan.map_dir / "paper_map.json") if plan.map_dir else None
     bands = {(e.scenario, e.controller): error_bands(tables[(e.scenario, e.controller)], root / e.logs)
              for e in plan.ensembles}  # fmt: skip
@@ -572,14 +576,17 @@ def build_report(
         scenarios.setdefault(s, r.scenario.to_dict())
     detail = {(s, c): r for (s, c, k), r in results.items() if k == "detail"}
     zoom = {(s, c): r for (s, c, k), r in results.items() if k == "zoom"}
+    extra = baselines_blocks(baselines, out) if baselines else []
+    if baselines:
+        note(f"baselines written: {', '.join(csv_name(b.section) for b in baselines)}")
     blocks = _study_page(plan, out, rows, steps, claims, figs, runs, ens_rows, loop_rows, map_info, scenarios, where,
-                         tables)  # fmt: skip
+                         tables, extra)  # fmt: skip
     meta = {"version": __version__, "created": time.strftime("%Y-%m-%d %H:%M:%S")}
     report = H.write_page(out / "report.html", plan.title, blocks, meta)
     note(f"report written: {report.name}")
     notify("report written")
     return ReportOutput(out, plan, files, detail, rows, claims, figs, runs, metrics_csv, claims_csv, report, zoom,
-                        tables)  # fmt: skip
+                        tables, baselines or [])  # fmt: skip
 
 
 def _plan_root(source: Any) -> Path:

@@ -27,7 +27,7 @@ import csv
 import html
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,8 +42,8 @@ from ..sim._ensemble_result import METRIC_UNITS
 from ..sim.ensemble import EnsembleResult, simulate_many
 from .verdicts import Comparison, compare_paired, median_interval
 
-__all__ = ["compare", "CompareOutput", "default_controllers", "PRESETS_PROFILE", "TIME_COLUMN", "CSV_FILE",
-           "HTML_FILE"]  # fmt: skip
+__all__ = ["compare", "CompareOutput", "default_controllers", "rank_ensembles", "ranking_blocks", "write_csv",
+           "PRESETS_PROFILE", "TIME_COLUMN", "CSV_FILE", "HTML_FILE"]  # fmt: skip
 
 #: the profile the presets of ``scenarios/controllers.toml`` are made for
 PRESETS_PROFILE = "ce150"
@@ -232,20 +232,18 @@ def _summary(ranking: list[dict[str, Any]], n_seeds: int) -> list[str]:
     return lines
 
 
-def _write_html(path: Path, sc: Scenario, out: CompareOutput, notes: list[str]) -> Path:
-    from .html import _CSS
-
-    p = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
-         f"<title>compare: {html.escape(sc.name)}</title><style>{_CSS}</style></head><body>",
-         f"<h1>Controller comparison on {html.escape(sc.name)}</h1>"]  # fmt: skip
-    p.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
-    p.append("<h2>Ranking</h2><ol>" + "".join(f"<li>{html.escape(s)}</li>" for s in _summary(out.ranking,
-             len(out.seeds))) + "</ol>")  # fmt: skip
+def ranking_blocks(ranking: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]], n_seeds: int,
+                   level: int = 2) -> list[str]:  # fmt: skip
+    """HTML of a ranking (:func:`rank_ensembles`): the ranking in words, the verdict table and the metrics table
+    with intervals; headings at ``level`` (the comparison page and the paper report's literature section)."""
+    h = f"h{level}"
+    p = [f"<{h}>Ranking</{h}><ol>" + "".join(f"<li>{html.escape(s)}</li>" for s in _summary(list(ranking), n_seeds))
+         + "</ol>"]  # fmt: skip
     p.append("<table><tr><th>rank</th><th>controller</th><th>median total IAE [rad·s]</th><th>runs not finished"
              "</th><th>vs #1 (is #1 lower?)</th><th>vs next (is it lower than the next?)</th></tr>")  # fmt: skip
-    first = out.ranking[0]["controller"]
-    for item in out.ranking:
-        nxt = out.ranking[item["rank"]]["controller"] if item["rank"] < len(out.ranking) else ""
+    first = ranking[0]["controller"]
+    for item in ranking:
+        nxt = ranking[item["rank"]]["controller"] if item["rank"] < len(ranking) else ""
         p.append(f'<tr><td>{item["rank"]}</td><td class="text">{html.escape(item["controller"])}</td>'
                  f'<td>{_cell(item["score"], item["score_lo"], item["score_hi"])}</td>'
                  f'<td>{item["n_unfinished"]} of {item["n_runs"]}</td>'
@@ -253,21 +251,38 @@ def _write_html(path: Path, sc: Scenario, out: CompareOutput, notes: list[str]) 
                  f'<td class="text">{html.escape(_verdict_text(item["vs_next"], item["controller"], nxt))}</td>'
                  "</tr>")  # fmt: skip
     p.append("</table>")
-    p.append("<h2>Metrics</h2><p>Medians over the finished runs, with their 95 % percentile bootstrap intervals. "
+    p.append(f"<{h}>Metrics</{h}><p>Medians over the finished runs, with their 95 % percentile bootstrap intervals. "
              "Errors in deg (the CSV keeps SI units: rad), IAE in rad·s, overshoot in %, control_tv in MU/s, "
              f"hf_rms in MU. {TIME_COLUMN}: wall time of the compiled loop per period in µs (plant, law, "
              "actuator and metrics; measured on this machine under its load).</p>")  # fmt: skip
     deg = {"rms_error", "max_abs_error", "ss_error"}
     head = ["rank", "controller", "axis", *METRICS, TIME_COLUMN]
     p.append("<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>")
-    for r in out.rows:
+    for r in rows:
         cells = [str(r["rank"]), html.escape(r["controller"]), r["axis"]]
         for m in (*METRICS, TIME_COLUMN):
             scale = 180.0 / math.pi if m in deg else 1.0
             cells.append(_cell(r[m], r[f"{m}_lo"], r[f"{m}_hi"], scale))
         p.append("<tr>" + "".join(f'<td{" class=text" if j < 3 else ""}>{c}</td>' for j, c in enumerate(cells))
                  + "</tr>")  # fmt: skip
-    p.append("</table><h2>Figures</h2>")
+    p.append("</table>")
+    return p
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
+    """Write the rows of :func:`rank_ensembles` as ``compare.csv`` (floats by repr: exact round trip)."""
+    return _write_csv(path, rows)
+
+
+def _write_html(path: Path, sc: Scenario, out: CompareOutput, notes: list[str]) -> Path:
+    from .html import _CSS
+
+    p = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
+         f"<title>compare: {html.escape(sc.name)}</title><style>{_CSS}</style></head><body>",
+         f"<h1>Controller comparison on {html.escape(sc.name)}</h1>"]  # fmt: skip
+    p.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    p += ranking_blocks(out.ranking, out.rows, len(out.seeds))
+    p.append("<h2>Figures</h2>")
     for f in out.figures:
         p.append(f"<h3>{html.escape(f['title'])}</h3><p>{html.escape(f['caption'])}</p>"
                  f'<img src="{html.escape(f["file"])}" alt="{html.escape(f["file"])}">')  # fmt: skip
@@ -315,10 +330,7 @@ def compare(
         ens[n] = simulate_many(sc, n, seeds=seeds, workers=workers, uncertainty="random", progress=cb)
     run_sc = ens[names[0]].scenario
     seed_list = ens[names[0]].seeds
-    scores = {n: _score(e) for n, e in ens.items()}
-    ranked = sorted(names, key=lambda n: (int(np.sum(~ens[n].finished)), _median_or_inf(scores[n]), names.index(n)))
-    rows = _rows(run_sc, ranked, ens)
-    ranking = _ranking(ranked, scores, ens)
+    ranked, rows, ranking = rank_ensembles(ens)
     figs = _figures(run_sc, ranked, int(seed_list[0]), out) if figures else []
     csv_path = _write_csv(out / CSV_FILE, rows)
     res = CompareOutput(run_sc, ranked, seed_list, ens, rows, ranking, figs, csv_path, out / HTML_FILE)
@@ -334,6 +346,24 @@ def compare(
     ]
     _write_html(res.html, run_sc, res, notes)
     return res
+
+
+def rank_ensembles(ens: Mapping[str, EnsembleResult]) -> tuple[list[str], list[dict[str, Any]], list[dict[str, Any]]]:
+    """Rank paired ensembles of one scenario (module docstring): the ranked names, the rows of ``compare.csv``
+    and the ranking with its paired verdicts. ``ens`` maps controller -> ensemble, in the order that breaks ties;
+    every ensemble must hold the same scenario and seeds (ValueError otherwise). Pure: no simulation, so a
+    report can rank ensembles read back from their tables."""
+    names = list(ens)
+    if not names:
+        raise ValueError("rank_ensembles needs at least one ensemble")
+    first = ens[names[0]]
+    for n in names[1:]:
+        e = ens[n]
+        if e.scenario.name != first.scenario.name or [int(s) for s in e.seeds] != [int(s) for s in first.seeds]:
+            raise ValueError(f"ensembles {names[0]!r} and {n!r} are not paired (scenario or seeds differ)")
+    scores = {n: _score(e) for n, e in ens.items()}
+    ranked = sorted(names, key=lambda n: (int(np.sum(~ens[n].finished)), _median_or_inf(scores[n]), names.index(n)))
+    return ranked, _rows(first.scenario, ranked, dict(ens)), _ranking(ranked, scores, dict(ens))
 
 
 def _median_or_inf(x: np.ndarray) -> float:

@@ -48,7 +48,8 @@ from .inputs import PLAN_FILE, EnsembleEntry, RunEntry, Section, StudyPlan
 
 __all__ = [
     "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "ce150_section", "trms_section",
-    "PAPER_CONFIGS", "PAPER_TITLE", "DEFAULT_SEEDS", "SEED_BASE", "ZOOM", "study_seeds", "LOOPS_FORMAT",
+    "PAPER_CONFIGS", "PAPER_TITLE", "DEFAULT_SEEDS", "BASELINE_SEEDS", "SEED_BASE", "ZOOM", "study_seeds",
+    "LOOPS_FORMAT",
 ]  # fmt: skip
 
 #: configuration name -> (RIC-ISMC controller, DOB-SMC controller) on the CE 150
@@ -59,6 +60,7 @@ PAPER_CONFIGS: dict[str, tuple[str, str]] = {
 }
 PAPER_TITLE = "RIC-ISMC vs DOB-SMC on the CE 150 and TRMS digital twins: paper study over seeds"
 DEFAULT_SEEDS = 32  # make demo: a few minutes on 2 cores
+BASELINE_SEEDS = 8  # literature baselines of the paper study (every controller on each sim scenario)
 SEED_BASE = 100  # seeds 100, 101, ...: disjoint from the tuning seeds 0..7 of `ricsmc tune`
 ZOOM = (-10.0, 20.0)  # s about the ballast move (times duration_scale): the full-rate window of Fig. 12
 BAND_HZ = 10.0  # rows per second of the ensembles' logs
@@ -396,6 +398,7 @@ def run_study(
     force: bool = False,
     title: str = PAPER_TITLE,
     plant: Mapping[str, Any] | None = None,
+    baseline_seeds: int | None = None,
 ) -> StudyRuns:
     """The run phase: detailed runs, zoom logs, seeded ensembles, loops and the map, then nothing else.
 
@@ -417,6 +420,9 @@ def run_study(
     plant : a ``[plant]`` table (e.g. :func:`ricsmc.ident.read_plant_file` of an identified parameter file) that
         replaces every scenario's nominal plant: the twin and the controllers' nominal model both use it. With
         the default sections, only those of the file's profile run.
+    baseline_seeds : seeds of the literature baselines (:mod:`ricsmc.report.literature`: every controller of the
+        profile ranked on each section's sim scenario, seeds the first ones of :func:`study_seeds`); 0: none;
+        default ``BASELINE_SEEDS`` for the default sections, none for sections given.
     """
     t_start = time.perf_counter()
     out = Path(out_dir)
@@ -425,6 +431,10 @@ def run_study(
     notify = progress or (lambda _msg: None)
     try:
         seed_list = study_seeds(seeds)
+        n_base = (BASELINE_SEEDS if sections is None else 0) if baseline_seeds is None else baseline_seeds
+        if isinstance(n_base, bool) or not isinstance(n_base, (int, np.integer)) or n_base < 0:
+            raise ConfigError(f"baseline_seeds must be an integer >= 0 (0: no literature baselines), got {n_base!r}")
+        base_seeds = study_seeds(n_base) if n_base else ()
         if sections is None:  # an identified plant replaces the plant of its own profile's sections only
             prof = None if plant is None else plant.get("profile", "ce150")
             sections = [sec for sec in paper_sections() if prof is None or sec.profile == prof]
@@ -519,6 +529,13 @@ def run_study(
         event(f"ensemble {what}: {ens.n_runs} runs in {ens.wall_time:.1f} s ({ens.backend}), "
               f"{len(fails)} did not finish, {100 * ens.degraded_rate:.0f} % degraded; "
               f"{table.relative_to(out).as_posix()}")  # fmt: skip
+    if base_seeds:
+        from .literature import run_baselines
+
+        t0 = time.perf_counter()
+        run_baselines(log_dir, plan.sections, scenarios, base_seeds, workers=workers, resume=resume, log=log,
+                      notify=notify)  # fmt: skip
+        event(f"baselines written in {time.perf_counter() - t0:.1f} s ({len(base_seeds)} seeds per controller)")
     if plan.loops is not None:
         path = log_dir / plan.loops
         if resume and path.is_file():
