@@ -61,12 +61,21 @@ def test_overlays_and_html_name_every_controller(tmp_path):
 
 def test_default_controllers_are_those_made_for_the_profile():
     """Oracle: the documented rule. On the CE 150 (the presets' profile) every feedback preset runs; on the TRMS
-    only the controllers the scenario defines itself (trms-hover's TRMS presets), never the input schedule."""
-    ce = default_controllers(load_scenario("paper-sim"))
-    assert {"pid", "dob", "fuzzy", "ric-ismc", "ric-ismc-retuned", "dob-smc"} <= set(ce)
+    only the controllers the scenario defines itself (trms-hover's TRMS presets), never the input schedule. Both
+    defaults hold all eight kinds of the issue (pid, dob, fuzzy, lqg, plq, mpc, dob-smc, ric-ismc[-aware]), so
+    one default comparison ranks them all in one table."""
+    eight = {"pid", "dob", "fuzzy", "lqg", "plq", "mpc", "dob-smc", "ric-ismc"}
+    sc = load_scenario("paper-sim")
+    ce = default_controllers(sc)
+    assert set(ce) == {"ric-ismc", "ric-ismc-retuned", "ric-ismc-aware", "ric-ismc-tuned", "dob-smc",
+                       "dob-smc-retuned", "dob-smc-tuned", "pid", "dob", "fuzzy", "lqg", "plq", "mpc"}  # fmt: skip
     assert "open-loop" not in ce
-    trms = default_controllers(load_scenario("trms-paper-sim"))
-    assert set(trms) == {"pid", "dob", "fuzzy", "ric-ismc-retuned", "dob-smc-retuned"}
+    assert {sc.controller_config(n).kind.removesuffix("-aware") for n in ce} == eight
+    tsc = load_scenario("trms-paper-sim")
+    trms = default_controllers(tsc)
+    assert set(trms) == {"pid", "dob", "fuzzy", "lqg", "plq", "mpc", "ric-ismc-retuned", "ric-ismc-aware",
+                         "dob-smc-retuned"}  # fmt: skip
+    assert {tsc.controller_config(n).kind.removesuffix("-aware") for n in trms} == eight
 
 
 @pytest.mark.parametrize(

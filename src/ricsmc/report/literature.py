@@ -82,11 +82,13 @@ def run_baselines(
         sc = scenarios[sec.sim]
         names = default_controllers(sc)
         t0 = time.perf_counter()
-        entry = {"section": sec.name, "title": sec.title, "scenario": sc.name, "controllers": names, "tables": []}
+        tables: list[str] = []
+        entry: dict[str, Any] = {"section": sec.name, "title": sec.title, "scenario": sc.name, "controllers": names,
+                                 "tables": tables}  # fmt: skip
         for name in names:
             rel = _table(sc.name, name)
             path = log_dir / rel
-            entry["tables"].append(rel)
+            tables.append(rel)
             what = f"{sc.name} / {name}"
             if resume and path.is_file():
                 try:
