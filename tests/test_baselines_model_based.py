@@ -160,6 +160,32 @@ def _linear_closed_loop(step, P, S0, pm, ad, bd, psi, with_u_prev):
     return jac
 
 
+@pytest.mark.parametrize("preset", ["paper-sim", "trms-paper-sim"])
+def test_lqr_gain_is_python_controls_dlqr_with_the_documented_bryson_weights(preset):
+    """Oracle: a second implementation with the weights written out from docs/baselines_model_based.md. For the
+    shipped preset at its design elevation 0 deg, python-control's ZOH (``c2d``) and ``dlqr`` on the plant
+    augmented with the error integrators, with Q = Ts diag(1/angle_max^2, 1/rate_max^2 on psi, dpsi, phi, dphi;
+    0 on the motor and reaction states; 1/integral_max^2 on z) and R = Ts diag(1/input_max^2), give the
+    preset's gain K (relative 1e-6). Catches a changed weight, a dropped Ts or a wrong state index."""
+    sc = load_scenario(preset)
+    cfg = dataclasses.replace(make_controller(sc, "lqg").config, schedule_deg=(0.0,))
+    model = DesignModel(sc.profile, sc.plant, sc.profile.nominal(sc.plant))
+    (pt,) = lqg.points(cfg, model, TS)
+    pm, n = pt.model, pt.model.n
+    sysd = ct.c2d(ct.ss(pm.A, pm.B, pm.C, np.zeros((2, 2))), TS, method="zoh")
+    aa = np.block([[sysd.A, np.zeros((n, 2))], [TS * pm.C, np.eye(2)]])
+    ba = np.vstack([sysd.B, np.zeros((2, 2))])
+    q = np.zeros(n + 2)
+    for name, v in zip(("psi", "phi"), cfg.angle_max_deg, strict=True):
+        q[pm.names.index(name)] = math.radians(v) ** -2
+    for name, v in zip(("dpsi", "dphi"), cfg.rate_max_deg, strict=True):
+        q[pm.names.index(name)] = math.radians(v) ** -2
+    q[n:] = [math.radians(v) ** -2 for v in cfg.integral_max_deg_s]
+    r = np.array([v**-2 for v in cfg.input_max])
+    k_ref, _, _ = ct.dlqr(aa, ba, TS * np.diag(q), TS * np.diag(r))
+    np.testing.assert_allclose(pt.K, k_ref, rtol=1e-6, atol=1e-9 * np.abs(k_ref).max())
+
+
 @pytest.mark.parametrize(("params", "psi_deg"), [(CE150Params(), 30.0), (TRMSParams(), 10.0)])
 def test_lqg_closed_loop_has_the_separation_principle_eigenvalues(params, psi_deg):
     """Oracle: closed form (separation principle). The compiled LQG step closed around the design's own discrete

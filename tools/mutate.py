@@ -135,6 +135,20 @@ MUTATIONS = (
              "S[i, IE] += ts * e", "fuzzy law's back-calculation dropped"),
     Mutation("compare-ranking-reversed", "report/compare.py", "ranked = sorted(names, key=lambda n:",
              "ranked = sorted(names, reverse=True, key=lambda n:", "compare ranks the worst controller first"),
+    # --- the model-based baselines (tests/test_baselines_model_based.py) ----------------------------------------
+    Mutation("lqg-input-weight", "laws/lqg.py", "r = np.diag([1.0 / v**2 for v in cfg.input_max])",
+             "r = np.diag([2.0 / v**2 for v in cfg.input_max])", "LQG input weight R doubled (not Bryson's rule)"),
+    Mutation("lqg-innovation-sign", "laws/lqg.py", "xp[i] += (b * LK", "xp[i] -= (b * LK",
+             "Kalman correction applied with the wrong sign"),
+    Mutation("plq-gradient-sign", "laws/plq.py", "grad = 2.0 * (r @ F @ co @ s @ co.T - b.T @ p @ s @ co.T)",
+             "grad = 2.0 * (r @ F @ co @ s @ co.T + b.T @ p @ s @ co.T)", "PLQ cost gradient term sign flipped"),
+    Mutation("mpc-input-bound-loosened", "laws/mpc.py", "np.tile(v_hi, N), np.full(2 * N, inf)",
+             "np.tile(v_hi + 0.2, N), np.full(2 * N, inf)", "MPC upper input bound 0.2 above Table I"),
+    # --- the paper report's literature baselines (tests/test_literature_baselines.py) --------------------------
+    Mutation("baselines-worst-case", "report/literature.py", 'uncertainty="random")', 'uncertainty="worst")',
+             "the study's baselines draw the worst case, not random uncertainty as ricsmc compare"),
+    Mutation("baselines-rows-reversed", "report/literature.py", "write_csv(out / name, s.rows)",
+             "write_csv(out / name, s.rows[::-1])", "the report's baselines table in reverse order"),
 )  # fmt: skip
 
 
