@@ -33,7 +33,8 @@ unconstrained MPC is the LQR at the rate 1/T, and the terminal cost is its cost-
 QP in place (``update(q=..., l=..., u=...)``: the target enters q, the estimate the model rows of l = u) and is
 warm-started from the previous solution shifted by one step. OSQP may adapt rho within a solve, but after a
 solve that changed it rho is reset to RHO0 (one refactorisation, then), and the warm start is kept in the law
-state, so that every solve starts alike and a run is a deterministic function of the state. The first input v_0 is applied; if OSQP fails, the last input is held and the failure counted.
+state, so that every solve starts alike and a run is a deterministic function of the state. The first input
+v_0 is applied; if OSQP fails, the last input is held and the failure counted.
 """
 
 from __future__ import annotations
