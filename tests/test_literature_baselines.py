@@ -6,6 +6,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -43,9 +44,10 @@ def study(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_the_section_table_is_the_compare_table_of_the_same_ensembles(study: Path) -> None:
     """Oracles: (1) ricsmc.report.compare.rank_ensembles on the ensemble files read back directly
-    (EnsembleResult.read_parquet), row for row, timing included; (2) ricsmc compare run anew in memory on the same
-    scenario and seeds (cross-implementation: simulate_many -> rank, no files), every column but the wall-time
-    ones; (3) all eight kinds of controller are ranked in the one table."""
+    (EnsembleResult.read_parquet), row for row, timing included; (2) the documented ranking rule evaluated with
+    numpy on those files (fewest unfinished runs, then the lowest median total IAE); (3) ricsmc compare run anew
+    in memory on the same scenario and seeds (cross-implementation: simulate_many -> rank, no files), every
+    column but the wall-time ones; (4) all eight kinds of controller are ranked in the one table."""
     from ricsmc.report.compare import compare, rank_ensembles, write_csv
     from ricsmc.sim.ensemble import EnsembleResult
 
@@ -61,6 +63,11 @@ def test_the_section_table_is_the_compare_table_of_the_same_ensembles(study: Pat
 
     table = _read_csv(got)
     assert [r["controller"] for r in table[::2]] == ranked
+    # the documented rule, by numpy: unfinished runs first, then the median over seeds of iae_psi + iae_phi
+    total = {n: (e.column("iae", "psi") + e.column("iae", "phi"))[e.finished] for n, e in ens.items()}
+    key = {n: (int((~e.finished).sum()), float(np.median(total[n]))) for n, e in ens.items()}
+    assert ranked == sorted(names, key=lambda n: key[n])
+    assert float(table[0]["iae"]) + float(table[1]["iae"]) <= float(table[-2]["iae"]) + float(table[-1]["iae"])
     for kind in KINDS:
         assert any(c == kind or c.startswith(f"{kind}-") for c in ranked), kind
 
