@@ -66,7 +66,8 @@ def test_default_controllers_are_those_made_for_the_profile():
     assert {"pid", "dob", "fuzzy", "ric-ismc", "ric-ismc-retuned", "dob-smc"} <= set(ce)
     assert "open-loop" not in ce
     trms = default_controllers(load_scenario("trms-paper-sim"))
-    assert set(trms) == {"pid", "dob", "fuzzy", "ric-ismc-retuned", "dob-smc-retuned"}
+    assert set(trms) == {"pid", "dob", "fuzzy", "lqg", "plq", "mpc", "ric-ismc-retuned", "ric-ismc-aware",
+                         "dob-smc-retuned"}  # fmt: skip
 
 
 @pytest.mark.parametrize(

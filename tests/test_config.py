@@ -75,8 +75,8 @@ def test_unknown_shipped_scenario_lists_the_shipped_ones():
 def test_unknown_controller_name_lists_available():
     """Oracle: the error contract for ``Scenario.controller_config``."""
     sc = scenario_from_dict({})
-    with pytest.raises(ConfigError, match=r"unknown controller 'pid'; available: .*ric-ismc.*dob-smc.*open-loop"):
-        sc.controller_config("pid")
+    with pytest.raises(ConfigError, match=r"unknown controller 'pidd'; available: .*ric-ismc.*dob-smc.*open-loop"):
+        sc.controller_config("pidd")
 
 
 def test_controller_override_is_merged_over_the_preset(tmp_path):

@@ -135,7 +135,7 @@ def test_overrides_nested_deeper_than_the_limit():
         ("controllers = 5\n", r"^controllers must be a table, got 5$"),
         ("[controllers]\nric-ismc = 5\n", r"^controllers\.ric-ismc must be a table with a kind, got 5$"),
         ("plant = [1, 2]\n", r"^plant must be a table"),
-        ('[controllers.x]\nkind = "pid"\n', r"^controllers\.x\.kind must be one of ric-ismc, .*open-loop"),
+        ('[controllers.x]\nkind = "lqr-typo"\n', r"^controllers\.x\.kind must be one of ric-ismc, .*open-loop"),
     ],
 )
 def test_wrong_types_at_tables(tmp_path, text, match):
