@@ -372,3 +372,34 @@ def test_search_space_maps_into_declared_bounds() -> None:
     assert np.allclose(sp.to_z(sp.to_theta(z)), z)
     prof = get_profile("ce150")
     assert prof.params_type is CE150Params
+
+
+def test_identification_from_realtime_logs(trms_logs: list[Path], tmp_path: Path) -> None:
+    """Oracle: a second path to the same data, then the twin's known parameters. The same TRMS experiments run
+    through the real-time loop (``run_realtime``, twin backend, simulated clock) give logs whose inputs,
+    measurements and initial state equal the simulator's bit for bit over the run (the real-time log goes on with
+    the safe stop's ramp, rows the identification also fits); identification on the real-time logs then recovers
+    the perturbed parameters within the stated tolerance."""
+    from ricsmc.rt import SimClock, run_realtime
+
+    over = {"plant": _truth(TRMSParams, TR_DELTA), "sensor": SENSOR}
+    rt_logs = []
+    for i, name in enumerate(TR_EXPS):
+        sc = load_scenario(name, over if i == 0 else {**over, "duration": TR_DURATION})
+        res = run_realtime(sc, "twin", out=tmp_path, clock=SimClock())
+        assert res.status in ("ok", "degraded"), (name, res.status)
+        rt_logs.append(tmp_path / f"{sc.name}__{res.controller}.parquet")
+    by_name = {load_experiment(p).name: load_experiment(p) for p in trms_logs}
+    for p in rt_logs:
+        e = load_experiment(p)
+        s = by_name[e.name]
+        n = s.t.size
+        assert e.t.size >= n
+        np.testing.assert_array_equal(e.u[:n], s.u)
+        np.testing.assert_array_equal(e.y[:n], s.y)
+        np.testing.assert_array_equal(e.x0, s.x0)
+        assert e.dt == s.dt and e.profile == s.profile == "trms-33-220"
+    res = identify(
+        rt_logs, stages=("motors", "body", "joint"), free=TR_FREE, ga=SMALL_GA, use_polish=False, polish_nfev=60
+    )
+    _check_recovery(res, _truth(TRMSParams, TR_DELTA))

@@ -28,8 +28,10 @@ class EnvelopeConfig:
     )
     rate_window_s: float = param(0.01, "s", 0.0, 1.0, "window of the rate estimate (at least one period)")
     max_command_mu: tuple[float, float, float] = param(
-        (1.0, 1.0, 1.0), "MU", 0.0, 10.0, "safe stop when |u_i| after the actuator stage exceeds this"
-    )
+        (10.0, 10.0, 10.0), "MU | V", 0.0, 10.0,
+        "safe stop when |u_i| after the actuator stage exceeds this or the profile's input limit, whichever is "
+        "smaller (the profile's unit: MU on the CE 150, V on the TRMS; the default leaves the input limits)",
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)

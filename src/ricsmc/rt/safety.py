@@ -34,7 +34,9 @@ class Envelope:
         self.lo = np.radians([plo + m[0], alo + m[1]])
         self.hi = np.radians([phi - m[0], ahi - m[1]])
         self.rate_max = np.radians(cfg.max_rate_deg_s)
-        self.u_max = np.asarray(cfg.max_command_mu, dtype=np.float64)
+        # the tighter of the configured bound and the profile's own input limits (MU on the CE 150, V on the TRMS)
+        lim = [max(abs(lo), abs(hi)) for lo, hi in sc.profile.input_limits(sc.plant)]
+        self.u_max = np.minimum(np.asarray(cfg.max_command_mu, dtype=np.float64), lim)
         self.w = max(1, int(round(cfg.rate_window_s / sc.Ts)))
         self.hist = np.zeros((self.w, 2))
         self.n = 0
@@ -76,8 +78,8 @@ class Envelope:
             return ""
         for i in range(3):
             if not abs(float(u[i])) <= self.u_max[i]:
-                return (f"input u{i + 1} = {float(u[i]):.4g} MU beyond {self.u_max[i]:g} MU "
-                        "(realtime.envelope.max_command_mu)")  # fmt: skip
+                return (f"input u{i + 1} = {float(u[i]):.4g} beyond {self.u_max[i]:g} (the smaller of "
+                        "realtime.envelope.max_command_mu and the plant's input limit)")  # fmt: skip
         return ""
 
 
