@@ -95,3 +95,41 @@ def test_sigkill_leaves_a_readable_stream(tmp_path):
     assert cols["t"].size == rows and meta["incomplete"] is True and meta["status"] == "interrupted"
     r = read_result(path)
     assert r.status == "interrupted" and r.t.size == rows and r.scenario.duration == 20000
+
+
+def test_sigint_during_a_paper_study_keeps_the_finished_runs_and_says_so(tmp_path):
+    """Oracle: the documented interrupt contract of ``ricsmc paper``: Ctrl-C after the first finished run exits
+    130 with a message, keeps every finished log readable, and ``run.log`` says how many are finished and that
+    the same command resumes (resuming itself: tests/test_report.py)."""
+    out = tmp_path / "study"
+    code = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "from ricsmc.cli import main; sys.argv[0] = 'ricsmc'; main()")  # fmt: skip
+    args = ["paper", "--out", str(out), "--seeds", "2", "--workers", "1", "--duration-scale", "0.5"]
+    proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, "COLUMNS": "200"})  # fmt: skip
+    run_log = out / "run.log"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"ricsmc paper ended early ({proc.returncode}): {proc.stderr.read()}")
+        text = run_log.read_text() if run_log.exists() else ""
+        if any(line.split("  ", 1)[-1].startswith(("ok ", "degraded ")) for line in text.splitlines()):
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.fail("no run finished in time")
+    proc.send_signal(signal.SIGINT)
+    _out, err = _finish(proc)
+    assert proc.returncode == 130, err
+    assert "interrupted:" in err and "resumes" in err and "Traceback" not in err
+    text = run_log.read_text()
+    last = [line for line in text.splitlines() if "study interrupted:" in line]
+    assert len(last) == 1, text
+    n_done = int(last[0].split("study interrupted: ", 1)[1].split(" of ", 1)[0])
+    finished = sorted((out / "logs").glob("*.parquet"))
+    finished = [p for p in finished if not p.name.endswith(".interrupted.parquet")]
+    assert n_done >= 1 and len(finished) == n_done, (n_done, finished)
+    for p in finished:
+        cols, meta = read_log(p)
+        assert cols["t"].size > 0 and meta["status"] in ("ok", "degraded")

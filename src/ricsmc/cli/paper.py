@@ -10,7 +10,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from .._config import ConfigError
-from ._common import _claims_table, _fail, _metrics_table, app, console
+from ._common import EXIT_INTERRUPTED, _claims_table, _fail, _metrics_table, app, console
 
 
 @app.command()
@@ -73,6 +73,9 @@ def paper(
                                   plant=plant_table)  # fmt: skip
     except ConfigError as exc:
         raise _fail(f"{exc} (see {out / 'run.log'})") from None
+    except KeyboardInterrupt:
+        raise _fail(f"the finished runs are kept in {out / 'logs'}; the same command resumes from them (see "
+                    f"{out / 'run.log'})", EXIT_INTERRUPTED) from None  # fmt: skip
     console.print(_metrics_table(res.rows, "detailed runs (each scenario's seed)", with_run=True))
     console.print(_claims_table(res.claims))
     console.print(

@@ -26,6 +26,7 @@ the same plan is resumed (files present are kept); a different plan needs ``forc
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import shutil
@@ -44,7 +45,7 @@ from ..sim.ensemble import simulate_many
 from ..sim.result import SimResult
 from ..sim.simulator import simulate
 from .build import build_report
-from .inputs import PLAN_FILE, EnsembleEntry, RunEntry, Section, StudyPlan
+from .inputs import PLAN_FILE, EnsembleEntry, LogError, RunEntry, Section, StudyPlan
 
 __all__ = [
     "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "ce150_section", "trms_section",
@@ -382,6 +383,37 @@ def _loops(plan: StudyPlan, scenarios: Mapping[str, Scenario], path: Path, worke
     return path
 
 
+def _interrupted(out: Path) -> None:
+    """The ``run.log`` line of an interrupted study: what is finished and kept, and how to resume."""
+    root = out / "logs"
+    try:
+        plan = StudyPlan.from_file(root / PLAN_FILE)
+    except LogError:  # interrupted before the plan was written
+        _RunLog(out / "run.log")("study interrupted before its plan was written; nothing to resume")
+        return
+    runs = sum((root / r.log).is_file() for r in plan.runs)
+    ens = sum((root / e.table).is_file() for e in plan.ensembles)
+    _RunLog(out / "run.log")(
+        f"study interrupted: {runs} of {len(plan.runs)} logged runs and {ens} of {len(plan.ensembles)} ensembles "
+        "are finished and kept under logs/; the same command resumes from them"
+    )
+
+
+def _says_when_interrupted(fn: Callable[..., StudyRuns]) -> Callable[..., StudyRuns]:
+    """``fn(out_dir, ...)`` that, on Ctrl-C, writes :func:`_interrupted`'s line to ``run.log``, then re-raises."""
+
+    @functools.wraps(fn)
+    def wrapped(out_dir: str | Path, *args: Any, **kwargs: Any) -> StudyRuns:
+        try:
+            return fn(out_dir, *args, **kwargs)
+        except KeyboardInterrupt:
+            _interrupted(Path(out_dir))
+            raise
+
+    return wrapped
+
+
+@_says_when_interrupted
 def run_study(
     out_dir: str | Path,
     progress: Callable[[str], Any] | None = None,
@@ -473,6 +505,11 @@ def run_study(
         except Exception as exc:
             log(f"error {what}: {type(exc).__name__}: {exc}")
             raise
+        if r.status == "interrupted":  # Ctrl-C inside the compiled loop: keep the rows, not as a finished run
+            part = write_log(r, path.with_name(path.name.replace(".parquet", ".interrupted.parquet")), "parquet")
+            log(f"interrupted {what} at t = {r.t[-1] if r.t.size else 0.0:g} s; its rows: "
+                f"{part.relative_to(out).as_posix()}")  # fmt: skip
+            raise KeyboardInterrupt
         if entry.kind == "zoom":
             t0, t1 = zoom_of[entry.scenario]
             written = write_log(_slice(r, t0, t1), path, "parquet")
@@ -511,8 +548,12 @@ def run_study(
             done[0] = n_done
 
         log(f"start ensemble {what}: {len(seed_list)} seeds, random uncertainty, logs at {plan.band_hz:g} Hz")
-        ens = simulate_many(sc, e.controller, seeds=list(seed_list), workers=workers, uncertainty="random",
-                            log_dir=folder, progress=on_chunk)  # fmt: skip
+        try:
+            ens = simulate_many(sc, e.controller, seeds=list(seed_list), workers=workers, uncertainty="random",
+                                log_dir=folder, progress=on_chunk)  # fmt: skip
+        except KeyboardInterrupt:
+            log(f"interrupted ensemble {what} (its runs are redone on resume)")
+            raise
         ens.to_parquet(table)
         ensembles[(e.scenario, e.controller)] = table
         fails = ens.failures()
