@@ -67,7 +67,7 @@ def test_default_controllers_are_those_made_for_the_profile():
     assert "open-loop" not in ce
     trms = default_controllers(load_scenario("trms-paper-sim"))
     assert set(trms) == {"pid", "dob", "fuzzy", "lqg", "plq", "mpc", "ric-ismc-retuned", "ric-ismc-aware",
-                         "dob-smc-retuned"}  # fmt: skip
+                         "ric-ismc-tuned", "dob-smc-retuned", "dob-smc-tuned"}  # fmt: skip
 
 
 @pytest.mark.parametrize(

@@ -316,27 +316,27 @@ def test_report_of_a_missing_folder_exits_2(tmp_path) -> None:
 
 
 def test_the_trms_section_uses_a_tuned_trms_pair_only_when_the_trms_scenarios_define_one(monkeypatch) -> None:
-    """Oracle: the documented choice. Today the TRMS scenarios define no tuned pair (the CE 150 presets of that
-    name are inherited): the retuned TRMS presets, said so in the notes. A scenario that redefines both tuned
-    presets gets them."""
+    """Oracle: the documented choice. trms-hover.toml defines the TRMS tuned pair: the section compares it. A
+    TRMS scenario whose tuned presets are the inherited CE 150 ones gets the retuned TRMS presets, said so in the
+    notes."""
     import dataclasses
 
     import ricsmc.report.study as study
     from ricsmc.scenario import load_scenario
 
     sec = study.trms_section()
-    assert sec.configs == {"retuned": ("ric-ismc-retuned", "dob-smc-retuned")}
-    assert any("no tuned TRMS pair" in n for n in sec.notes)
+    assert sec.configs == {"tuned": ("ric-ismc-tuned", "dob-smc-tuned")}
+    assert any("TRMS tuned pair" in n for n in sec.notes)
+    ce = load_scenario("paper-sim")
 
-    def with_tuned(name, overrides=None):
+    def inherited(name, overrides=None):
         sc = load_scenario(name, overrides)
         if name != "trms-paper-sim":
             return sc
-        ctrls = tuple((n, dataclasses.replace(c, Lambda=(0.5, 0.5)) if n.endswith("-tuned") else c)
-                      for n, c in sc.controllers)  # fmt: skip
+        ctrls = tuple((n, ce.controller_config(n) if n.endswith("-tuned") else c) for n, c in sc.controllers)
         return dataclasses.replace(sc, controllers=ctrls)
 
-    monkeypatch.setattr(study, "load_scenario", with_tuned)
+    monkeypatch.setattr(study, "load_scenario", inherited)
     sec = study.trms_section()
-    assert sec.configs == {"tuned": ("ric-ismc-tuned", "dob-smc-tuned")}
-    assert any("TRMS tuned pair" in n for n in sec.notes)
+    assert sec.configs == {"retuned": ("ric-ismc-retuned", "dob-smc-retuned")}
+    assert any("no tuned TRMS pair" in n for n in sec.notes)
