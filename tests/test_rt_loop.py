@@ -201,3 +201,23 @@ def test_backend_spec_errors_name_the_option(spec, text):
 def test_realtime_config_errors_name_the_field(over, text):
     with pytest.raises(ConfigError, match=text):
         load_scenario("nominal", {"realtime": over})
+
+
+def test_the_safe_stop_ramp_writes_at_once_so_the_watchdog_never_sees_a_gap():
+    """The first ramp write follows the last law write by at most one period (the loop's deadline already
+    passed when the stop was seen): a full extra period would leave the 2-period watchdog a gap of about two
+    periods after a signal and trip it (observed: `ricsmc rt ... ` stopped by SIGINT ended as 'watchdog')."""
+    sc = _sc(duration=0.2, realtime={"safe_ramp_s": 0.02})
+    clock = SimClock()
+    times: list[int] = []
+
+    class Timed(TwinBackend):
+        def write(self, k, u):
+            times.append(clock.now())
+            super().write(k, u)
+
+    res = run_realtime(sc, Timed(), CTRL, clock=clock, step=_raising(50, "raise"))
+    assert res.realtime["stop_kind"] == "controller"
+    gaps = np.diff(times)
+    ts_ns = round(sc.Ts * 1e9)
+    assert len(times) == 50 + 20 and gaps.max() <= ts_ns, gaps.max()

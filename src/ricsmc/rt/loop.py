@@ -390,7 +390,8 @@ def _safe_stop(ramp: bool, be: Backend, clock: Any, run: Any, cfg: Any, u: np.nd
             if len(signals) > n_sig:
                 notes.append("safe stop: a second signal cut the ramp short")
                 break
-            clock.sleep_until(t0 + i * ts_ns)
+            due = t0 + (i - 1) * ts_ns  # the first step at once: the deadline that saw the stop has passed
+            clock.sleep_until(due)
             wake = clock.now()
             try:
                 be.read(k, y)
@@ -401,7 +402,7 @@ def _safe_stop(ramp: bool, be: Backend, clock: Any, run: Any, cfg: Any, u: np.nd
             be.write(k, u)
             if hb is not None:
                 hb.beat(clock.now(), k)
-            put_row(k, MODE_SAFE, wake - (t0 + i * ts_ns), 0, clock.now() - wake, 0, be.hit)
+            put_row(k, MODE_SAFE, wake - due, 0, clock.now() - wake, 0, be.hit)
             k += 1
     except Exception as exc:
         notes.append(f"safe stop: the ramp failed ({type(exc).__name__}: {exc}); outputs cut")
