@@ -122,6 +122,7 @@ def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
         assert proc.returncode == -signal.SIGKILL
         cols, meta = read_log(partial)
         assert meta["incomplete"] and cols["t"].size > 50 and np.isfinite(cols["psi_meas"]).all()
+        assert not list(Path("/dev/shm").glob(f"ricsmc-wd-{proc.pid}-*"))  # the orphaned watchdog cleaned up
 
 
 @pytest.fixture(scope="module")

@@ -109,3 +109,30 @@ def test_server_rejects_bad_fault_rates():
     res = subprocess.run([sys.executable, "-m", "ricsmc", "twin-server", "--loss", "1.5", "--port", "0"],
                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert res.returncode == 2 and "--loss must be in [0, 1], got 1.5" in res.stderr
+
+
+def test_the_watchdog_survives_ctrl_c_to_the_process_group_and_still_trips(tmp_path):
+    """A terminal's Ctrl-C (SIGINT to the whole foreground group, also SIGTERM/SIGHUP from a session manager)
+    reaches the watchdog too: it must not die, since the loop's safe stop still runs (the ramp) after it.
+    Observed before the fix: a KeyboardInterrupt traceback from watchdog.py and `watchdog.exit_code = -2`."""
+    import signal
+    import time
+
+    from ricsmc.rt.watchdog import ARMED, TRIPPED, start_watchdog
+
+    proc, hb = start_watchdog({"kind": "none"}, 0.01, 2.0)
+    try:
+        for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            proc.send_signal(s)
+        time.sleep(0.3)
+        assert proc.poll() is None, proc.returncode
+        hb.beat(time.monotonic_ns(), 0)
+        hb.a[0] = ARMED  # then no period completes: it must still trip
+        t_end = time.monotonic() + 5.0
+        while hb.a[0] != TRIPPED and time.monotonic() < t_end:
+            time.sleep(0.005)
+        assert hb.a[0] == TRIPPED
+    finally:
+        hb.a[0] = 2  # DONE
+        proc.wait(5)
+        hb.close(unlink=True)

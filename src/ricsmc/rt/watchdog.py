@@ -20,6 +20,7 @@ import ctypes
 import json
 import mmap
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -111,6 +112,10 @@ class _Action:
 
 
 def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float, priority: int, loop_pid: int) -> int:
+    # Ctrl-C reaches the whole foreground group, a session manager's SIGTERM/SIGHUP too: the watchdog outlives
+    # them (the loop's safe stop runs after a signal); it ends on DONE or when its loop is gone
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_IGN)
     if priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
@@ -122,6 +127,7 @@ def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float,
     a[WD_PID] = os.getpid()
     reapply_ns = 20_000_000
     last_apply = 0
+    orphan = False
     try:
         while True:
             st = int(a[STATE])
@@ -145,7 +151,7 @@ def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float,
             time.sleep(poll_s)
     finally:
         act.close()
-        hb.close()
+        hb.close(unlink=orphan)  # its loop is gone (kill -9): nobody else removes the heartbeat file
 
 
 def start_watchdog(action: dict[str, Any], ts: float, periods: float, priority: int = 0,
