@@ -221,3 +221,20 @@ def test_the_safe_stop_ramp_writes_at_once_so_the_watchdog_never_sees_a_gap():
     gaps = np.diff(times)
     ts_ns = round(sc.Ts * 1e9)
     assert len(times) == 50 + 20 and gaps.max() <= ts_ns, gaps.max()
+
+
+def test_replay_goes_past_skipped_periods(tmp_path):
+    """Oracle: second implementation (the replay re-runs the law on the logged measurements). A real-time log with
+    skipped periods (overrun policy skip: rows without measurements, u held) replays bit for bit over every row,
+    not only up to the first skipped one."""
+    from ricsmc.replay import replay_measurements
+
+    sc = _sc(duration=0.1, realtime={"overrun": "skip"})
+    clock = SimClock()
+    res = run_realtime(sc, "twin", CTRL, out=tmp_path, clock=clock, step=_slow_at({10, 40}, 2.5, clock, sc.Ts))
+    cols, _ = read_log(res.path)
+    skipped = np.flatnonzero(np.asarray(cols["rt_mode"]) == 1)
+    assert list(skipped) == [11, 12, 43, 44] and not np.isfinite(np.asarray(cols["psi_meas"])[skipped]).any()
+    rep = replay_measurements(res.path)
+    assert rep.ok, rep.differences
+    assert rep.rows == 100 and not any("not replayed" in n for n in rep.notes), rep.notes

@@ -91,7 +91,8 @@ def test_a_stalled_law_makes_the_udp_twin_safe_within_two_periods():
         proc.wait(30)
     srv = res.realtime["counters"]["server"]
     assert (
-        res.realtime["stop_kind"] == "watchdog" and "no period completed for 2 periods" in res.realtime["stop_reason"]
+        res.realtime["stop_kind"] == "watchdog"
+        and "beyond realtime.watchdog_periods = 2 periods" in res.realtime["stop_reason"]
     )
     assert srv["safe_received"] > 0 and 0 < srv["safe_at_ns"] - stall[0] <= 2 * sc.Ts * 1e9
 

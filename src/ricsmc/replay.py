@@ -170,7 +170,7 @@ def replay_measurements(path: str | Path, scenario: str | None = None, controlle
     ctrl = run.ctrl
     t = np.asarray(cols["t"], dtype=np.float64)
     Y = np.ascontiguousarray(np.column_stack([cols["psi_meas"], cols["phi_meas"]]), dtype=np.float64)
-    n = int(np.flatnonzero(~np.isfinite(Y).all(axis=1))[0]) if not np.isfinite(Y).all() else t.size
+    n = t.size  # rows without a finite measurement end the replay only where the law stepped (below)
     R = np.zeros((t.size, 3, 3))
     for i, ax in enumerate(("psi", "phi")):
         R[:, i, 0], R[:, i, 1], R[:, i, 2] = cols[f"{ax}_ref"], cols[f"d{ax}_ref"], cols[f"dd{ax}_ref"]

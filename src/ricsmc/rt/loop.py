@@ -295,8 +295,12 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
                 raise _Stop("envelope", f"t = {t:.4f} s: {why}")
             t_comp = now()
             if hb is not None and hb.a[0] == TRIPPED:
-                raise _Stop("watchdog", f"the watchdog drove the outputs safe (no period completed for "
-                            f"{cfg.watchdog_periods:g} periods) before t = {t:.4f} s", ramp=False)  # fmt: skip
+                gap_ms = (int(hb.a[3]) - int(hb.a[1])) / 1e6  # trip time - last completed period (TRIP_T - LAST)
+                raise _Stop("watchdog", f"the watchdog drove the outputs safe before t = {t:.4f} s: no period "
+                            f"completed for {gap_ms:.2f} ms, beyond realtime.watchdog_periods = "
+                            f"{cfg.watchdog_periods:g} periods ({cfg.watchdog_periods * ts * 1e3:g} ms); on a "
+                            "virtual machine the host can stall the vCPU that long (docs/realtime.md)",
+                            ramp=False)  # fmt: skip
             try:
                 be.write(k, u)
             except BackendError as exc:
