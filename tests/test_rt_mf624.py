@@ -89,6 +89,22 @@ def test_write_is_a_synchronous_update_and_close_leaves_0v(card):
     assert [v for _t, _ch, v in card.history[-2:]] == [0x2000, 0x2000]
 
 
+def test_each_input_goes_to_its_own_channel_with_its_own_scale_and_safe_writes_0v(card):
+    """Oracle: the wiring table of model_facts §5 as configured. With u1 not wired, u2 on DA2 (5 V/MU) and u3 on
+    DA0 (2 V/MU), each DA register holds the code of its own input times its own scale; ``safe()`` alone (before
+    ``close()``) puts 0x2000 (0 V) on every wired channel and the safe DOUT on the pins."""
+    be, sc = _backend(card, dac_channels=[-1, 2, 0], volts_per_mu=[10.0, 5.0, 2.0], dout_safe=0x3)
+    be.open(None, SimClock())
+    be.write(0, np.array([0.3, 0.5, -1.0]))
+    card.tick()
+    assert card.outputs[2] == R.volts_to_code(2.5) and card.outputs[0] == R.volts_to_code(-2.0)
+    assert card.outputs[1] == 0x2000  # u1 is not wired
+    be.safe()
+    card.tick()
+    assert card.outputs[0] == card.outputs[2] == 0x2000 and card.dio.value == 0x3
+    be.close()
+
+
 def test_ldac_holds_the_outputs(card):
     card.gpioc.value = R.DACEN | R.LDAC
     card.da[0].value = 0x3000
