@@ -74,7 +74,7 @@ def test_default_controllers_are_those_made_for_the_profile():
     tsc = load_scenario("trms-paper-sim")
     trms = default_controllers(tsc)
     assert set(trms) == {"pid", "dob", "fuzzy", "lqg", "plq", "mpc", "ric-ismc-retuned", "ric-ismc-aware",
-                         "dob-smc-retuned"}  # fmt: skip
+                         "ric-ismc-tuned", "dob-smc-retuned", "dob-smc-tuned"}  # fmt: skip
     assert {tsc.controller_config(n).kind.removesuffix("-aware") for n in trms} == eight
 
 

@@ -295,8 +295,12 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
                 raise _Stop("envelope", f"t = {t:.4f} s: {why}")
             t_comp = now()
             if hb is not None and hb.a[0] == TRIPPED:
-                raise _Stop("watchdog", f"the watchdog drove the outputs safe (no period completed for "
-                            f"{cfg.watchdog_periods:g} periods) before t = {t:.4f} s", ramp=False)  # fmt: skip
+                gap_ms = (int(hb.a[3]) - int(hb.a[1])) / 1e6  # trip time - last completed period (TRIP_T - LAST)
+                raise _Stop("watchdog", f"the watchdog drove the outputs safe before t = {t:.4f} s: no period "
+                            f"completed for {gap_ms:.2f} ms, beyond realtime.watchdog_periods = "
+                            f"{cfg.watchdog_periods:g} periods ({cfg.watchdog_periods * ts * 1e3:g} ms); on a "
+                            "virtual machine the host can stall the vCPU that long (docs/realtime.md)",
+                            ramp=False)  # fmt: skip
             try:
                 be.write(k, u)
             except BackendError as exc:
@@ -390,7 +394,8 @@ def _safe_stop(ramp: bool, be: Backend, clock: Any, run: Any, cfg: Any, u: np.nd
             if len(signals) > n_sig:
                 notes.append("safe stop: a second signal cut the ramp short")
                 break
-            clock.sleep_until(t0 + i * ts_ns)
+            due = t0 + (i - 1) * ts_ns  # the first step at once: the deadline that saw the stop has passed
+            clock.sleep_until(due)
             wake = clock.now()
             try:
                 be.read(k, y)
@@ -401,7 +406,7 @@ def _safe_stop(ramp: bool, be: Backend, clock: Any, run: Any, cfg: Any, u: np.nd
             be.write(k, u)
             if hb is not None:
                 hb.beat(clock.now(), k)
-            put_row(k, MODE_SAFE, wake - (t0 + i * ts_ns), 0, clock.now() - wake, 0, be.hit)
+            put_row(k, MODE_SAFE, wake - due, 0, clock.now() - wake, 0, be.hit)
             k += 1
     except Exception as exc:
         notes.append(f"safe stop: the ramp failed ({type(exc).__name__}: {exc}); outputs cut")
