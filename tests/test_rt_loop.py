@@ -238,3 +238,13 @@ def test_replay_goes_past_skipped_periods(tmp_path):
     rep = replay_measurements(res.path)
     assert rep.ok, rep.differences
     assert rep.rows == 100 and not any("not replayed" in n for n in rep.notes), rep.notes
+
+
+def test_a_simulated_clock_waits_for_the_writer_and_logs_every_row():
+    """Oracle: the row count (duration / Ts) and a uniform time column. On a simulated clock nothing paces the
+    loop, so it outruns the writer thread; with a log ring of 0.01 s (10 rows) it must wait for the writer instead
+    of dropping rows (what a wall-clock loop does, and counts)."""
+    sc = _sc(duration=1.0, realtime={"buffer_s": 0.01, "flush_s": 0.005})
+    res = run_realtime(sc, "twin", CTRL, clock=SimClock())
+    assert res.realtime["log_rows_dropped"] == 0
+    assert res.t.size == 1000 and np.allclose(np.diff(res.t), sc.Ts, rtol=0, atol=1e-12)

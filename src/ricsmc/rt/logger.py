@@ -103,6 +103,9 @@ class LogRing:
     def full(self) -> bool:
         return self.head - self.taken >= self.cap
 
+    def writer_alive(self) -> bool:
+        return self._thread.is_alive()
+
     def flush(self) -> None:
         """Hand the rows put since the last flush to the writer (the loop calls this every flush_s)."""
         if self.head > self.flushed:
