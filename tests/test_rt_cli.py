@@ -48,8 +48,10 @@ def _wait_for(path: Path, proc, timeout=120.0):
 
 
 def test_sigint_stops_safely_with_exit_130(tmp_path):
+    # a watchdog timeout of 200 ms: this VM's host can stall the vCPU for tens of ms (docs/realtime.md), which a
+    # 2-period watchdog would rightly stop on; the signal path is under test here, not the watchdog's timeout
     args = ["nominal", "--backend", "twin", "--duration", "60", "--out", str(tmp_path), "--set", "Ts=0.005",
-            "--set", "realtime.safe_ramp_s=0.1"]  # fmt: skip
+            "--set", "realtime.safe_ramp_s=0.1", "--set", "realtime.watchdog_periods=40"]  # fmt: skip
     proc = _rt(args)
     _wait_for(tmp_path / "nominal__ric-ismc-retuned.partial.arrows", proc)
     proc.send_signal(signal.SIGINT)
@@ -101,6 +103,7 @@ def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
     emu, d, dev, sysfs = _emulator(tmp_path, over)
     args = ["nominal", "--backend", f"mf624:{dev}", "--duration", "60", "--out", str(tmp_path), "--set", "Ts=0.005",
             "--set", "initial.trim=false", "--set", "initial.psi_deg=-45", "--set", "realtime.safe_ramp_s=0.1",
+            "--set", "realtime.watchdog_periods=40",  # 200 ms: host stalls of this VM are not under test here
             "--set", f"realtime.mf624.sysfs_root='{sysfs}'"]  # fmt: skip
     proc = _rt(args)
     partial = tmp_path / "nominal__ric-ismc-retuned.partial.arrows"
