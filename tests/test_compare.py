@@ -100,3 +100,16 @@ def test_cli_compare_writes_the_table_and_rejects_bad_options(tmp_path):
     assert (out / CSV_FILE).is_file() and (out / HTML_FILE).is_file()
     bad = runner.invoke(app, ["compare", "nominal", "--seeds", "0"])
     assert bad.exit_code == 2 and "--seeds must be an integer in [1, 100000]" in bad.output
+
+
+@pytest.mark.parametrize("kind", ["file", "under a file", "unwritable"])
+def test_a_bad_out_folder_is_one_line_exit_2_before_any_run(tmp_path, kind):
+    """Oracle: the CLI's output contract (docs/robustness.md): --out that is a file, lies under a file or cannot be
+    created fails with one line naming --out and exit 2, before any simulation (no traceback)."""
+    f = tmp_path / "afile"
+    f.write_text("x")
+    out = {"file": f, "under a file": f / "sub", "unwritable": "/proc/ricsmc-compare-out"}[kind]
+    res = CliRunner().invoke(app, ["compare", "nominal", "--controllers", "pid", "--seeds", "1", "--workers", "1",
+                                   "--no-figures", "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert "--out" in res.output and "Traceback" not in res.output and not (tmp_path / "afile" / "sub").exists()

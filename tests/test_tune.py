@@ -71,3 +71,21 @@ def test_bad_settings_name_the_field():
         tune("ric-ismc-aware", TuneSettings(budget=0))
     with pytest.raises(ConfigError, match="declares no tunable gains"):
         tune("open-loop", TuneSettings(scenarios=("nominal",), seeds=(0,), budget=1))
+
+
+def test_scenarios_of_two_plant_profiles_are_refused():
+    """Oracle: one gain set has one plant's units (MU on the CE 150, V on the TRMS): mixing profiles is a
+    ConfigError naming both, before any evaluation."""
+    with pytest.raises(ConfigError, match=r"plant profiles ce150, trms-33-220"):
+        tune("ric-ismc-tuned", TuneSettings(scenarios=("paper-sim", "trms-paper-sim"), seeds=(0,), budget=2))
+
+
+def test_cli_seed_ranges_are_bounded():
+    """Oracle: the documented range of --seeds (1..100000 seeds): a huge range is one line, exit 2 (it used to
+    build the whole range in memory first)."""
+    from typer.testing import CliRunner
+
+    from ricsmc.cli import app
+
+    res = CliRunner().invoke(app, ["tune", "ric-ismc-tuned", "--seeds", "0..100000000000"])
+    assert res.exit_code == 2 and "allowed 1..100000" in res.output

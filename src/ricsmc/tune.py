@@ -194,6 +194,11 @@ def tune(controller: str, settings: TuneSettings | None = None, *, scenario_over
     st = settings or TuneSettings()
     st.check()
     scs = [load_scenario(s, scenario_overrides) for s in st.scenarios]
+    profiles = sorted({sc.plant.profile for sc in scs})
+    if len(profiles) > 1:
+        which = ", ".join(f"{n}: {sc.plant.profile}" for n, sc in zip(st.scenarios, scs, strict=True))
+        raise ConfigError(f"scenarios: one gain set cannot be tuned over plant profiles {', '.join(profiles)} "
+                          f"together ({which})")  # fmt: skip
     base_cfg = scs[0].controller_config(controller)
     law = get_law(base_cfg.kind, f"controllers.{controller}.kind")
     if not law.tunable:

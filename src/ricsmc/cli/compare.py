@@ -11,7 +11,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextC
 from rich.table import Table
 
 from .._config import ConfigError
-from ._common import _fail, _num, app, console, parse_overrides
+from ..io.paths import OutputError, prepare_out
+from ._common import EXIT_INTERRUPTED, _fail, _num, app, console, parse_overrides
 from .mc import MAX_WORKERS, _int_option
 
 MAX_SEEDS = 100_000
@@ -55,6 +56,7 @@ def compare(
             raise _fail(f"--controllers must name at least one controller, got {controllers!r}")
     try:
         sc = load_scenario(scenario, parse_overrides(overrides))
+        prepare_out(out)  # a file, an unwritable or a NUL-containing --out fails here, before any run
         columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
         with Progress(*columns, console=console, transient=True) as bar:
             tasks: dict[str, TaskID] = {}
@@ -66,14 +68,22 @@ def compare(
 
             res = run_compare(sc, names, seeds=n, out_dir=out, workers=w, figures=not no_figures,
                               progress=progress)  # fmt: skip
-    except ConfigError as exc:
+    except (ConfigError, OutputError) as exc:
         raise _fail(str(exc)) from None
+    except KeyboardInterrupt:
+        raise _fail(f"the comparison was stopped; nothing was written to {out} for the unfinished controllers",
+                    EXIT_INTERRUPTED) from None  # fmt: skip
+    except OSError as exc:  # writing the results (a full disk, a folder removed meanwhile)
+        raise _fail(f"--out {str(out)!r}: {exc.strerror or exc}") from None
     table = Table(title=f"{res.scenario.name}: {len(res.seeds)} seeds, uncertainty {res.scenario.uncertainty.mode} "
                         "(medians over the finished runs)")  # fmt: skip
     table.add_column("#", justify="right")
     table.add_column("controller", no_wrap=True)
-    for head in ("IAE total [rad s]", "unfinished", "IAE psi", "IAE phi", "hf psi [MU]", "hf phi [MU]", "loop [us/Ts]"):
-        table.add_column(head, justify="right")
+    unit = "V" if sc.profile.name == "trms-33-220" else "MU"
+    heads = ("IAE total [rad s]", "unfinished", "IAE psi", "IAE phi", f"hf psi [{unit}]", f"hf phi [{unit}]",
+             "loop [us/Ts]")  # fmt: skip
+    for head in heads:
+        table.add_column(escape(head), justify="right")  # rich would read "[rad s]" as markup
     by = {(r["controller"], r["axis"]): r for r in res.rows}
     for item in res.ranking:
         c = item["controller"]

@@ -16,7 +16,9 @@ from ._common import EXIT_INTERRUPTED, _claims_table, _fail, _metrics_table, app
 @app.command()
 def paper(
     out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("out/paper"),
-    seeds: Annotated[int, typer.Option("--seeds", "-n", min=1, help="seeded runs per scenario and controller")] = 32,
+    seeds: Annotated[
+        int, typer.Option("--seeds", "-n", min=1, max=100_000, help="seeded runs per scenario and controller")
+    ] = 32,
     workers: Annotated[
         int | None, typer.Option("--workers", "-w", min=1, help="processes of the ensembles (default: all cores)")
     ] = None,

@@ -9,7 +9,9 @@ import typer
 from rich.markup import escape
 
 from .._config import ConfigError
-from ._common import _fail, app, console
+from ._common import EXIT_INTERRUPTED, _fail, app, console
+
+MAX_SEEDS = 100_000
 
 
 def _ints(name: str, raw: str) -> tuple[int, ...]:
@@ -17,11 +19,16 @@ def _ints(name: str, raw: str) -> tuple[int, ...]:
     try:
         if ".." in raw:
             a, b = raw.split("..", 1)
-            seeds = tuple(range(int(a), int(b) + 1))
+            lo, hi = int(a), int(b)
+            if hi - lo >= MAX_SEEDS:
+                raise _fail(f"{name} names {hi - lo + 1} seeds; allowed 1..{MAX_SEEDS}, got {raw!r}")
+            seeds = tuple(range(lo, hi + 1))
         else:
             seeds = tuple(int(v) for v in raw.split(",") if v.strip())
     except ValueError:
         raise _fail(f"{name} must be 'A..B' or a comma-separated list of integers, got {raw!r}") from None
+    if len(seeds) > MAX_SEEDS:
+        raise _fail(f"{name} names {len(seeds)} seeds; allowed 1..{MAX_SEEDS}")
     if not seeds or min(seeds) < 0:
         raise _fail(f"{name} must name at least one seed >= 0, got {raw!r}")
     return seeds
@@ -67,6 +74,9 @@ def tune(
         res = run_tune(controller, st, workers=workers, progress=lambda m: console.print(escape(m), highlight=False))
     except ConfigError as exc:
         raise _fail(str(exc)) from None
+    except KeyboardInterrupt:
+        raise _fail("tuning stopped before its budget; nothing written (the candidates so far were printed above)",
+                    EXIT_INTERRUPTED) from None  # fmt: skip
     paths = write_outputs(res, out)
     console.print(f"cost {res.cost_start:.4g} -> {res.cost_best:.4g} in {res.wall_time:.0f} s", highlight=False)
     console.print(escape(res.preset_toml(f"{controller}-tuned")), highlight=False)
