@@ -110,24 +110,8 @@ def compare_paired(
     d = a - b
     margin = margin_rel * float(np.median(np.abs(b))) + margin_abs
     med = float(np.median(d))
-    if d.size == 1:
-        lo = hi = med
-    else:
-        rng = np.random.default_rng(seed)
-        idx = rng.integers(0, d.size, size=(n_boot, d.size))
-        boot = np.median(d[idx], axis=1)
-        alpha = (1.0 - level) / 2.0
-        lo, hi = (float(v) for v in np.quantile(boot, [alpha, 1.0 - alpha]))
-    if bad:
-        verdict = "inconclusive"
-    elif hi < -margin:
-        verdict = "yes"
-    elif lo > margin:
-        verdict = "no"
-    elif -margin <= lo and hi <= margin:
-        verdict = "tie"
-    else:
-        verdict = "inconclusive"
+    lo, hi = _boot_interval(d, med, level, n_boot, seed)
+    verdict = "inconclusive" if bad else _verdict(lo, hi, margin)
     return Comparison(int(d.size), bad, float(np.median(a)), float(np.median(b)), med, lo, hi, margin, level, verdict)
 
 
@@ -151,6 +135,29 @@ def median_interval(values: Sequence[float] | np.ndarray, *, level: float = 0.95
     return med, lo, hi
 
 
+def _boot_interval(d: np.ndarray, med: float, level: float, n_boot: int, seed: int,
+                   method: str = "linear") -> tuple[float, float]:  # fmt: skip
+    """Percentile bootstrap interval of the median of ``d`` at ``level`` (seeded); (med, med) for one value."""
+    if d.size == 1:
+        return med, med
+    rng = np.random.default_rng(seed)
+    boot = np.median(d[rng.integers(0, d.size, size=(n_boot, d.size))], axis=1)
+    alpha = (1.0 - level) / 2.0
+    lo, hi = np.quantile(boot, [alpha, 1.0 - alpha], method=method)  # type: ignore[call-overload]
+    return float(lo), float(hi)
+
+
+def _verdict(lo: float, hi: float, margin: float) -> str:
+    """yes: the interval of RIC - DOB lies below -margin; no: above +margin; tie: within; else inconclusive."""
+    if hi < -margin:
+        return "yes"
+    if lo > margin:
+        return "no"
+    if -margin <= lo and hi <= margin:
+        return "tie"
+    return "inconclusive"
+
+
 _BIG = 1e300  # stand-in for +inf inside the arithmetic (differences of two failures are then 0, not NaN)
 
 
@@ -169,22 +176,8 @@ def _compare_worst(
     finite_b = np.abs(b[~fb])
     margin = margin_rel * (float(np.median(finite_b)) if finite_b.size else 0.0) + margin_abs
     med = back(float(np.median(d)))
-    if d.size == 1:
-        lo = hi = med
-    else:
-        rng = np.random.default_rng(seed)
-        idx = rng.integers(0, d.size, size=(n_boot, d.size))
-        boot = np.median(d[idx], axis=1)
-        alpha = (1.0 - level) / 2.0
-        lo, hi = (back(float(v)) for v in np.quantile(boot, [alpha, 1.0 - alpha], method="inverted_cdf"))
-    if hi < -margin:
-        verdict = "yes"
-    elif lo > margin:
-        verdict = "no"
-    elif -margin <= lo and hi <= margin:
-        verdict = "tie"
-    else:
-        verdict = "inconclusive"
+    lo, hi = (back(v) for v in _boot_interval(d, med, level, n_boot, seed, method="inverted_cdf"))
+    verdict = _verdict(lo, hi, margin)
     return Comparison(int(d.size), bad, back(float(np.median(a2))), back(float(np.median(b2))), med, lo, hi, margin,
                       level, verdict)  # fmt: skip
 
