@@ -358,6 +358,8 @@ def test_cli_ident_writes_params_and_report_and_run_accepts_them(ce_logs: list[P
     assert log.plant["B_phi"] == table["B_phi"]
     res = runner.invoke(app, ["ident", str(tmp_path / "missing.parquet"), "--out", str(out)])
     assert res.exit_code == 2 and "does not exist" in res.output
+    res = runner.invoke(app, ["run", "nominal", "--plant", str(tmp_path / "missing.toml"), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--plant: plant file" in " ".join(res.output.split())
 
 
 def test_search_space_maps_into_declared_bounds() -> None:

@@ -76,6 +76,8 @@ def read_plant_file(path: str | Path) -> dict[str, Any]:
     from ..scenario import read_toml
 
     p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"--plant: plant file {str(p)!r} does not exist or is not a regular file")
     data = read_toml(p)
     table = data.get("plant")
     if not isinstance(table, dict):
