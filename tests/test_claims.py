@@ -123,3 +123,15 @@ def test_a_section_without_a_ballast_test_has_no_ballast_claims() -> None:
     rows = evaluate_claims({k: v for k, v in _tables().items() if k[0] == "paper-sim"}, [sim_only])
     assert {r["key"] for r in rows} == {"tracking", "overshoot", "chatter", "robust"}
     assert {r["scenario"] for r in rows} == {"paper-sim"}
+
+
+def test_units_follow_the_plant_profile() -> None:
+    """Oracle: the profiles' input units (MU on the CE 150, V on the TRMS, docs/trms.md) in claims.csv's unit
+    column; the angle units do not change."""
+    import dataclasses
+
+    trms = dataclasses.replace(SECTION, profile="trms-33-220")
+    for sec, unit in ((SECTION, "MU"), (trms, "V")):
+        rows = paired_rows(_tables(), sec)
+        assert {r["unit"] for r in rows if r["metric"] == "hf_rms"} == {unit}
+        assert {r["unit"] for r in rows if r["metric"] == "iae"} == {"rad*s"}

@@ -165,6 +165,9 @@ def paired_rows(
                     out.append(_row(claim, cfg, scenario, axis, metric, window, n=c.n, failed=failed,
                                     median_ric=c.median_a, median_dob=c.median_b, diff=c.diff, lo=c.lo, hi=c.hi,
                                     margin=c.margin, verdict=c.verdict))  # fmt: skip
+    if section.profile == "trms-33-220":  # the TRMS inputs are volts, not machine units
+        for r in out:
+            r["unit"] = r["unit"].replace("MU", "V")
     return out
 
 
