@@ -89,6 +89,14 @@ def test_bad_controller_lists_name_the_field(tmp_path, names, match):
         compare(load_scenario("nominal", SHORT), names, seeds=1, out_dir=tmp_path, workers=1, figures=False)
 
 
+def test_a_ce150_preset_is_refused_on_a_trms_scenario(tmp_path):
+    """Oracle: the profile rule of the default list, applied to named controllers: the CE 150 paper gains (MU,
+    CE 150 inertias) on the TRMS are refused, naming the controllers made for it."""
+    with pytest.raises(ConfigError, match=r"'ric-ismc' is a ce150 preset .* made for it: .*ric-ismc-tuned"):
+        compare(load_scenario("trms-paper-sim"), ["pid", "ric-ismc"], seeds=1, out_dir=tmp_path, workers=1,
+                figures=False)  # fmt: skip
+
+
 def test_cli_compare_writes_the_table_and_rejects_bad_options(tmp_path):
     """Oracle: the command's contract. ``ricsmc compare`` exits 0 and writes compare.csv and compare.html; a bad
     --seeds exits 2 naming the option and its range."""

@@ -317,10 +317,15 @@ def compare(
                           f"{sc.plant.profile!r}; name some with --controllers")  # fmt: skip
     if len(set(names)) != len(names):
         raise ConfigError(f"controllers must not repeat a name, got {', '.join(names)}")
+    made = default_controllers(sc)
     for n in names:
         cfg = sc.controller_config(n)  # unknown names raise, listing the available ones
         if not get_law(cfg.kind).feedback:
             raise ConfigError(f"controllers: {n!r} is an input schedule ({cfg.kind}), not a feedback controller")
+        if n not in made:  # a CE 150 preset inherited by a scenario of another profile: gains in the wrong units
+            raise ConfigError(f"controllers: {n!r} is a {PRESETS_PROFILE} preset (scenarios/controllers.toml), not "
+                              f"made for profile {sc.plant.profile!r}; made for it: {', '.join(made)} (or define "
+                              f"[controllers.{n}] in the scenario)")  # fmt: skip
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
