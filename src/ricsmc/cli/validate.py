@@ -54,10 +54,14 @@ def validate(
         raise _fail(f"cannot validate {log}: {exc}") from None
     table = Table(title=f"twin against {escape(log.name)} ({rep.rows} rows)")
     for head in ("channel", "NRMSE", "max |e| [deg]", "fit [%]"):
-        table.add_column(head, justify="right")
+        table.add_column(escape(head), justify="right")  # rich would read "[deg]" as markup
     for name, c in rep.channels.items():
         table.add_row(name, f"{c['nrmse']:.4g}", f"{c['max_error_deg']:.4g}", f"{c['fit_percent']:.1f}")
     console.print(table)
     for note in rep.notes:
         console.print(f"note: {escape(note)}", highlight=False, soft_wrap=True)
+    if window <= 0 and any(c["fit_percent"] < 50.0 for c in rep.channels.values()):
+        console.print("note: one open-loop run drifts on a long log (the elevation is open-loop unstable above the "
+                      "horizontal and friction integrates); --window 1 restarts the twin from the logged state every "
+                      "second and measures the model, not the drift", highlight=False, soft_wrap=True)  # fmt: skip
     console.print(f"figure: {escape(rep.figure)}", highlight=False, soft_wrap=True)
