@@ -128,10 +128,10 @@ def test_a_section_without_a_ballast_test_has_no_ballast_claims() -> None:
 def test_units_follow_the_plant_profile() -> None:
     """Oracle: the profiles' input units (MU on the CE 150, V on the TRMS, docs/trms.md) in claims.csv's unit
     column; the angle units do not change."""
-    import dataclasses
-
-    trms = dataclasses.replace(SECTION, profile="trms-33-220")
-    for sec, unit in ((SECTION, "MU"), (trms, "V")):
-        rows = paired_rows(_tables(), sec)
+    trms = Section(name="trms", title="", profile="trms-33-220", configs={"c": ("ric", "dob")},
+                   scenarios=("trms-paper-sim",), ensembles=("trms-paper-sim",), sim="trms-paper-sim")  # fmt: skip
+    trms_tables = {("trms-paper-sim", c): _table("trms-paper-sim", c) for c in ("ric", "dob")}
+    for sec, tables, unit in ((SECTION, _tables(), "MU"), (trms, trms_tables, "V")):
+        rows = paired_rows(tables, sec)
         assert {r["unit"] for r in rows if r["metric"] == "hf_rms"} == {unit}
         assert {r["unit"] for r in rows if r["metric"] == "iae"} == {"rad*s"}

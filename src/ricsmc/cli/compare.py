@@ -79,7 +79,7 @@ def compare(
                         "(medians over the finished runs)")  # fmt: skip
     table.add_column("#", justify="right")
     table.add_column("controller", no_wrap=True)
-    unit = "V" if sc.profile.name == "trms-33-220" else "MU"
+    unit = sc.profile.input_unit
     heads = ("IAE total [rad s]", "unfinished", "IAE psi", "IAE phi", f"hf psi [{unit}]", f"hf phi [{unit}]",
              "loop [us/Ts]")  # fmt: skip
     for head in heads:

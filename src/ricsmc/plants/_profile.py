@@ -112,10 +112,11 @@ class PlantProfile:
     user_angles: Callable[[np.ndarray], np.ndarray]  # (N, NX) states -> (N, 2) user-frame angles
     torques: Callable[[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]  # (p, t, X, U, DT)
     output_limits_deg: Callable[[Any], tuple[Pair, Pair]]  # user frame
-    input_limits: Callable[[Any], tuple[Pair, Pair, Pair]]  # MU
+    input_limits: Callable[[Any], tuple[Pair, Pair, Pair]]  # in input_unit
     perturbable: tuple[str, ...]
     default_uncertain: tuple[str, ...]
     worst_case_signs: dict[str, int]
     has_ballast: bool = False
+    input_unit: str = "MU"  # unit of the inputs u1..u3 and their limits (MU on the CE 150, V on the TRMS)
     docs: str = ""  # path of the profile's model documentation
     coulomb_fields: tuple[str, ...] = ()  # params fields of the Coulomb amplitudes (ricsmc.linearize zeroes them)

@@ -393,6 +393,7 @@ PROFILE = PlantProfile(
     default_uncertain=("I1", "I2", "B1_psi", "B1_phi", "B2_psi", "B2_phi", "Kgy", "kc", "T11", "T21", "a2", "b2"),
     worst_case_signs=WORST_CASE_SIGNS,
     has_ballast=False,
+    input_unit="V",
     docs="docs/trms.md",
     coulomb_fields=("B2_psi", "B2_phi"),
 )

@@ -82,9 +82,10 @@ ROBUST_CLAIM = Claim(
 )
 
 
-def metric_unit(metric: str) -> str:
-    """SI unit of a metric or window column (``after_ballast.iae`` -> ``rad*s``)."""
-    return _UNITS.get(metric.split(".")[-1], "")
+def metric_unit(metric: str, input_unit: str = "MU") -> str:
+    """Unit of a metric or window column (``after_ballast.iae`` -> ``rad*s``); input metrics in ``input_unit``
+    (the profile's: MU on the CE 150, V on the TRMS)."""
+    return _UNITS.get(metric.split(".")[-1], "").replace("MU", input_unit)
 
 
 def encoder_count(ens: EnsembleResult) -> float:
@@ -123,7 +124,8 @@ def _pair(tables: Mapping[tuple[str, str], EnsembleResult], scenario: str, ric: 
 
 def _row(claim: Claim, cfg: str, scenario: str, axis: str, metric: str, window: str, **kw: Any) -> dict[str, Any]:
     row: dict[str, Any] = {"claim": f"{claim.text} ({claim.where})", "configuration": cfg, "scenario": scenario,
-                           "axis": axis, "metric": metric, "unit": kw.pop("unit", metric_unit(metric)),
+                           "axis": axis, "metric": metric,
+                           "unit": kw.pop("unit", metric_unit(metric, kw.pop("input_unit", "MU"))),
                            "window": window}  # fmt: skip
     row.update({k: kw.get(k, math.nan) for k in CLAIM_COLUMNS if k not in row})
     row["verdict"] = kw.get("verdict", "inconclusive")
@@ -147,10 +149,13 @@ def paired_rows(
             if scenario is None:
                 continue
             a_ens, b_ens = _pair(tables, scenario, ric, dob)
+            iu = a_ens.scenario.profile.input_unit
             for metric in claim.metrics:
                 if metric not in a_ens.columns or metric not in b_ens.columns:  # e.g. the move after the end
                     for axis in ("psi", "phi"):
-                        out.append(_row(claim, cfg, scenario, axis, metric, "not in the runs", n=0, failed=0))
+                        out.append(
+                            _row(claim, cfg, scenario, axis, metric, "not in the runs", n=0, failed=0, input_unit=iu)
+                        )
                     continue
                 window = _window(a_ens, metric)
                 extra = _floor(b_ens, metric)
@@ -159,15 +164,12 @@ def paired_rows(
                     fin = np.isfinite(np.concatenate([a[a_ens.finished], b[b_ens.finished]]))
                     failed = int(np.count_nonzero(~np.isfinite(a) | ~np.isfinite(b)))
                     if not fin.any():
-                        out.append(_row(claim, cfg, scenario, axis, metric, window, n=0, failed=failed))
+                        out.append(_row(claim, cfg, scenario, axis, metric, window, n=0, failed=failed, input_unit=iu))
                         continue
                     c = compare_paired(a, b, margin_rel=margin_rel, margin_abs=extra, nonfinite="worst")
-                    out.append(_row(claim, cfg, scenario, axis, metric, window, n=c.n, failed=failed,
+                    out.append(_row(claim, cfg, scenario, axis, metric, window, n=c.n, failed=failed, input_unit=iu,
                                     median_ric=c.median_a, median_dob=c.median_b, diff=c.diff, lo=c.lo, hi=c.hi,
                                     margin=c.margin, verdict=c.verdict))  # fmt: skip
-    if section.profile == "trms-33-220":  # the TRMS inputs are volts, not machine units
-        for r in out:
-            r["unit"] = r["unit"].replace("MU", "V")
     return out
 
 
