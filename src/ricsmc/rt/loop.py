@@ -41,7 +41,7 @@ from .backends import Backend, BackendError, open_spec
 from .logger import MODE_LAW, MODE_SAFE, MODE_SKIPPED, LogRing, RtResult, rt_result
 from .safety import Envelope, ramp_value
 from .timing import TIMING_COLUMNS, WallClock, summarize
-from .watchdog import ARMED, DONE, TRIP_NOW, TRIP_T, TRIPPED, start_watchdog
+from .watchdog import ARMED, DONE, LAST, TRIP_NOW, TRIP_T, TRIPPED, start_watchdog
 
 __all__ = ["run_realtime", "RtResult", "STOP_KINDS"]
 
@@ -299,7 +299,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
                 raise _Stop("envelope", f"t = {t:.4f} s: {why}")
             t_comp = now()
             if hb is not None and hb.a[0] == TRIPPED:
-                gap_ms = (int(hb.a[3]) - int(hb.a[1])) / 1e6  # trip time - last completed period (TRIP_T - LAST)
+                gap_ms = (int(hb.a[TRIP_T]) - int(hb.a[LAST])) / 1e6  # trip time - last completed period
                 raise _Stop("watchdog", f"the watchdog drove the outputs safe before t = {t:.4f} s: no period "
                             f"completed for {gap_ms:.2f} ms, beyond realtime.watchdog_periods = "
                             f"{cfg.watchdog_periods:g} periods ({cfg.watchdog_periods * ts * 1e3:g} ms); on a "
