@@ -10,7 +10,6 @@ same twin without noise or uncertainty fits exactly.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -21,6 +20,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from _emulated_card import start_card, stop_card
 from ricsmc import load_scenario
 from ricsmc.cli import app
 from ricsmc.io.logs import read_log
@@ -65,42 +65,10 @@ def test_sigint_stops_safely_with_exit_130(tmp_path):
     assert not (tmp_path / "nominal__ric-ismc-retuned.partial.arrows").exists()
 
 
-def _emulator(tmp_path, over):
-    import tempfile
-
-    folder = "/dev/shm" if os.access("/dev/shm", os.W_OK) else str(tmp_path)
-    d = tempfile.mkdtemp(dir=folder, prefix="ricsmc-test-mf624-")
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ricsmc.rt.emulator",
-            "--folder",
-            d,
-            "--overrides",
-            json.dumps(over),
-            "--history",
-            f"{d}/history.json",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    line = proc.stdout.readline().split()
-    assert line and line[0] == "ready", line
-    return proc, d, line[1], line[2]
-
-
-def _emulator_end(proc, d):
-    proc.terminate()
-    proc.wait(30)
-    with open(f"{d}/history.json") as fh:
-        return json.load(fh)
-
-
 @pytest.mark.parametrize("how", ["SIGTERM", "kill -9"])
 def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
     over = {"Ts": 0.005, "initial": {"trim": False, "psi_deg": -45.0}}
-    emu, d, dev, sysfs = _emulator(tmp_path, over)
+    emu, d, dev, sysfs = start_card(tmp_path, over)
     args = ["nominal", "--backend", f"mf624:{dev}", "--duration", "60", "--out", str(tmp_path), "--set", "Ts=0.005",
             "--set", "initial.trim=false", "--set", "initial.psi_deg=-45", "--set", "realtime.safe_ramp_s=0.1",
             "--set", "realtime.watchdog_periods=40",  # 200 ms: host stalls of this VM are not under test here
@@ -114,7 +82,7 @@ def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
         out, err = proc.communicate(timeout=60)
         time.sleep(0.2)  # the watchdog's look after its loop died
     finally:
-        h = _emulator_end(emu, d)
+        h = stop_card(emu, d)
     assert h["outputs"] == [R.DAC_ZERO] * 8 and not h["gpioc"] & R.DACEN
     assert any(code != R.DAC_ZERO for _t, _ch, code in h["history"])  # the outputs were driven before
     if how == "SIGTERM":

@@ -7,16 +7,13 @@ counter's 32-bit wrap-around, and the emulated card's latched outputs (what a ca
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
+from _emulated_card import start_card, stop_card
 from ricsmc import load_scenario
 from ricsmc.rt import mf624_map as R
 from ricsmc.rt import run_realtime
@@ -157,36 +154,10 @@ def test_registers_are_single_width_views_and_the_device_is_checked(card, tmp_pa
 
 
 def _emulator(tmp_path, over):
-    folder = "/dev/shm" if os.access("/dev/shm", os.W_OK) else str(tmp_path)
-    import tempfile
-
-    d = tempfile.mkdtemp(dir=folder, prefix="ricsmc-test-mf624-")
-    over = {**over, "realtime": {**over.get("realtime", {}), "mf624": {"sysfs_root": f"{d}/sys/class/uio"}}}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ricsmc.rt.emulator",
-            "--folder",
-            d,
-            "--overrides",
-            json.dumps(over),
-            "--history",
-            f"{d}/history.json",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    line = proc.stdout.readline().split()
-    assert line and line[0] == "ready", line
-    return proc, d, line[1], load_scenario("nominal", over)
-
-
-def _stop_emulator(proc, d):
-    proc.terminate()
-    proc.wait(30)
-    with open(f"{d}/history.json") as fh:
-        return json.load(fh)
+    """The emulated card, and the scenario of the loop wired to the sysfs folder the card makes."""
+    proc, d, dev, sysfs = start_card(tmp_path, over)
+    over = {**over, "realtime": {**over.get("realtime", {}), "mf624": {"sysfs_root": sysfs}}}
+    return proc, d, dev, load_scenario("nominal", over)
 
 
 def warm_law(sc):
@@ -218,7 +189,7 @@ def test_a_stalled_law_drives_the_card_to_0v_within_two_periods(tmp_path):
     try:
         res = run_realtime(sc, f"mf624:{dev}", "ric-ismc", step=step)  # no lead stage: u1 holds its value
     finally:
-        h = _stop_emulator(proc, d)
+        h = stop_card(proc, d)
     assert res.realtime["stop_kind"] == "watchdog" and res.realtime["watchdog"]["tripped"]
     ch = sc.realtime.mf624.dac_channels[0]
     before = [c for t, c_, c in h["history"] if c_ == ch and t < stall[0]]
