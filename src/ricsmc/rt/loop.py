@@ -214,13 +214,14 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
     def put_row(kk: int, mode: int, wake: int, comp: int, io: int, ovr: int, hit: int) -> None:
         if kk % every and mode == MODE_LAW:
             return
-        if ring.full() and simulated:  # no deadline to keep: wait for the writer instead of losing rows
-            ring.flush()
-            while ring.full() and ring.writer_alive():
-                time.sleep(0.0002)
         if ring.full():
-            ring.dropped += 1
-            return
+            if simulated:  # no deadline to keep: wait for the writer instead of losing rows
+                ring.flush()
+                while ring.full() and ring.writer_alive():
+                    time.sleep(0.0002)
+            if ring.full():
+                ring.dropped += 1
+                return
         row = ring.head % ring.cap
         km.rt_log_py(row, xs, y, u, diag, refs.R[refs.row(kk)], ring.X, ring.Y, ring.U, ring.D, ring.R)
         ring.K[row] = kk
