@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import signal
+import threading
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
@@ -62,11 +64,24 @@ def paper(
     n_ens = sum(len(s.ensembles) * len(s.controllers) for s in sections) * seeds
     total = n_runs + n_ens + 4  # loops, map, figures, report
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    # Ctrl-C raises KeyboardInterrupt where it lands; one that lands in a finaliser (e.g. llvmlite's while numba
+    # compiles) is swallowed, so it is also remembered and raised again at the study's next event
+    requested: list[bool] = []
+
+    def on_sigint(_signum: int, _frame: Any) -> None:
+        requested.append(True)
+        raise KeyboardInterrupt
+
+    previous = (
+        signal.signal(signal.SIGINT, on_sigint) if threading.current_thread() is threading.main_thread() else None
+    )
     try:
         with Progress(*columns, console=console, transient=False) as bar:
             task = bar.add_task("paper study", total=total)
 
             def hook(msg: str) -> None:
+                if requested:
+                    raise KeyboardInterrupt
                 event, _, rest = msg.partition(" ")
                 if event == "runs":
                     bar.advance(task, int(rest.split(" ", 1)[0]))
@@ -86,6 +101,9 @@ def paper(
     except KeyboardInterrupt:
         raise _fail(f"the finished runs are kept in {out / 'logs'}; the same command resumes from them (see "
                     f"{out / 'run.log'})", EXIT_INTERRUPTED) from None  # fmt: skip
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
     console.print(_metrics_table(res.rows, "detailed runs (each scenario's seed)", with_run=True))
     console.print(_claims_table(res.claims))
     console.print(
