@@ -49,14 +49,29 @@ DEFAULT_CONTROLLER = "ric-ismc-retuned"
 class UncertaintyConfig:
     """Parametric uncertainty (``[uncertainty]``): true = nominal * (1 + delta), |delta| <= level."""
 
-    mode: str = param("none", doc="none | worst (the profile's named worst case) | random (uniform, seeded)",
-                      choices=("none", "worst", "random"))  # fmt: skip
+    mode: str = param("none", doc="none | worst (the profile's named worst case) | random (uniform, seeded) | "
+                      "given (the deviations in deltas, e.g. a vertex of the box)",
+                      choices=("none", "worst", "random", "given"))  # fmt: skip
     level: float = param(0.3, "", 0.0, 0.9, "relative bound of every deviation (paper: 0.3)")
     parameters: tuple[str, ...] = param(
         ("a_psi", "a_phi", "B_psi", "B_phi", "C_psi", "C_phi", "k_G", "m_l", "K", "T1", "T2", "a2", "b2"),
         doc="plant parameters perturbed (default: the profile's list; CE 150: tau_g, a1, b1 excluded since "
         "hover is infeasible past ~12 %)",
     )
+    deltas: tuple[float, ...] = param((), "", -0.9, 0.9, "mode = given: the relative deviation of each of "
+                                      "parameters, in order, each within [-level, level]")  # fmt: skip
+
+    def check(self, path: str) -> None:
+        """mode = given needs one deviation per parameter, each inside the box [-level, level]."""
+        if self.mode != "given":
+            return
+        if len(self.deltas) != len(self.parameters):
+            raise ConfigError(f"{path}.deltas must have one value per parameter ({len(self.parameters)}: "
+                              f"{', '.join(self.parameters)}) when mode = 'given', got {len(self.deltas)}")  # fmt: skip
+        for p, d in zip(self.parameters, self.deltas, strict=True):
+            if abs(d) > self.level * (1.0 + 1e-12):
+                raise ConfigError(f"{path}.deltas: the deviation of {p} must be in [-level, level] = "
+                                  f"[{-self.level:g}, {self.level:g}], got {d:g}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -368,6 +383,8 @@ def perturb(nominal: Any, unc: UncertaintyConfig, seed: int) -> tuple[Any, dict[
     prof = get_profile(nominal.profile)
     if unc.mode == "worst":
         delta = {p: prof.worst_case_signs.get(p, 1) * unc.level for p in unc.parameters}
+    elif unc.mode == "given":
+        delta = {p: float(d) for p, d in zip(unc.parameters, unc.deltas, strict=True)}
     else:
         rng = np.random.default_rng([seed, 0x5EED])
         delta = {p: float(rng.uniform(-unc.level, unc.level)) for p in unc.parameters}

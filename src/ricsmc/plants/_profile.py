@@ -116,6 +116,9 @@ class PlantProfile:
     perturbable: tuple[str, ...]
     default_uncertain: tuple[str, ...]
     worst_case_signs: dict[str, int]
+    #: parameters whose +-level box is swept vertex by vertex by default (``ricsmc mc --design vertices``):
+    #: the ones that set the loops' gain and phase (inertias, viscous friction, motor lags, reaction gain)
+    vertex_parameters: tuple[str, ...] = ()
     has_ballast: bool = False
     input_unit: str = "MU"  # unit of the inputs u1..u3 and their limits (MU on the CE 150, V on the TRMS)
     docs: str = ""  # path of the profile's model documentation

@@ -471,6 +471,7 @@ PROFILE = PlantProfile(
         "b2",
     ),  # fmt: skip
     worst_case_signs=WORST_CASE_SIGNS,
+    vertex_parameters=("a_psi", "B_psi", "a_phi", "B_phi", "T1", "T2", "K"),
     has_ballast=True,
     docs="docs/model.md",
     coulomb_fields=("C_psi", "C_phi"),

@@ -392,6 +392,7 @@ PROFILE = PlantProfile(
     perturbable=PERTURBABLE,
     default_uncertain=("I1", "I2", "B1_psi", "B1_phi", "B2_psi", "B2_phi", "Kgy", "kc", "T11", "T21", "a2", "b2"),
     worst_case_signs=WORST_CASE_SIGNS,
+    vertex_parameters=("I1", "B1_psi", "I2", "B1_phi", "T11", "T21", "kc"),
     has_ballast=False,
     input_unit="V",
     docs="docs/trms.md",

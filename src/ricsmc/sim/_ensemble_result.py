@@ -29,16 +29,17 @@ METRIC_UNITS = {
     "sat_fraction": "1", "hf_rms": "MU", "stop_time": "s", "sliding_fraction": "1",
 }  # fmt: skip
 _STRINGS = ("axis", "status", "message", "log")
-_INTS = ("run", "seed")
+_INTS = ("run", "seed", "design_row")
 
 
-def column_units(params: Sequence[str]) -> dict[str, str]:
+def column_units(params: Sequence[str], design: bool = False) -> dict[str, str]:
     """Unit of every column of the table, in column order (``""`` for labels)."""
     return {
         "run": "", "seed": "", "axis": "", "status": "", "message": "",
         **{k: METRIC_UNITS[k] for k in METRIC_KEYS},
         **{f"delta_{p}": "1" for p in params},
         "wall_time": "s", "log": "", "loop_time": "s",
+        **({"design_row": ""} if design else {}),
     }  # fmt: skip
 
 
@@ -57,6 +58,7 @@ class EnsembleResult:
     columns: dict[str, np.ndarray]
     wall_time: float = 0.0  # s, the whole ensemble
     backend: str = ""
+    design: str = ""  # "" (draws per seed), "vertices", "lhs" or "random" (ricsmc.sim.designs)
 
     @property
     def params(self) -> tuple[str, ...]:
@@ -152,7 +154,8 @@ class EnsembleResult:
             "degraded_rate": self.degraded_rate,
             "wall_time": self.wall_time,
             "backend": self.backend,
-            "units": column_units(self.params),
+            "design": self.design,
+            "units": column_units(self.params, "design_row" in self.columns),
         }
 
     def to_arrow(self) -> Any:
@@ -193,7 +196,7 @@ class EnsembleResult:
             else:
                 cols[name] = col.to_numpy()
         return cls(scenario_from_dict(meta["scenario"]), meta["controller"], cols, float(meta["wall_time"]),
-                   meta["backend"])  # fmt: skip
+                   meta["backend"], str(meta.get("design", "")))  # fmt: skip
 
 
 def build_columns(records: Sequence[Any], params: Sequence[str], windows: Sequence[str] = ()) -> dict[str, np.ndarray]:

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..metrics import METRIC_KEYS, WINDOW_KEYS, default_windows
-from ..scenario import Scenario, perturb
+from ..scenario import Scenario, UncertaintyConfig, perturb
 from .simulator import execute, prepare
 
 __all__ = ["Spec", "RunRecord", "run_chunk", "run_inprocess", "run_pool", "run_dask", "draw_deltas", "probe"]
@@ -62,6 +62,14 @@ class Spec:
     params: tuple[str, ...]  # uncertain parameters, in the order of the delta columns
     log_dir: str | None = None
     worker_init: Callable[[], None] | None = None
+    #: per run index, the uncertainty of a design (vertices, LHS draws: ``mode = "given"``); None: the scenario's
+    draws: tuple[UncertaintyConfig, ...] | None = None
+
+    def scenario_of(self, run: int) -> Scenario:
+        """The scenario of run ``run``: the ensemble's, with the run's design row as its uncertainty."""
+        if self.draws is None:
+            return self.scenario
+        return replace(self.scenario, uncertainty=self.draws[run])
 
 
 @dataclass(frozen=True)
@@ -85,10 +93,11 @@ def window_names(spec: Spec) -> tuple[str, ...]:
     return tuple(w[0] for w in default_windows(spec.scenario))
 
 
-def draw_deltas(spec: Spec, seed: int) -> np.ndarray:
+def draw_deltas(spec: Spec, seed: int, run: int = 0) -> np.ndarray:
     """The deltas ``perturb`` draws for ``seed`` (0 where not perturbed; NaN if the draw itself fails)."""
+    sc = spec.scenario_of(run)
     try:
-        _, delta = perturb(spec.scenario.plant, spec.scenario.uncertainty, seed)
+        _, delta = perturb(sc.plant, sc.uncertainty, seed)
     except Exception:  # an invalid perturbed record: the run's own row says why
         return np.full(len(spec.params), np.nan)
     return np.array([delta.get(p, 0.0) for p in spec.params], dtype=np.float64)
@@ -97,20 +106,21 @@ def draw_deltas(spec: Spec, seed: int) -> np.ndarray:
 def _failed(spec: Spec, run: int, seed: int, status: str, message: str, wall: float = 0.0) -> RunRecord:
     nan = np.full((2, len(METRIC_KEYS)), np.nan)
     win = np.full((len(window_names(spec)), 2, len(WINDOW_KEYS)), np.nan)
-    return RunRecord(run, seed, status, message, nan, draw_deltas(spec, seed), wall, windows=win)
+    return RunRecord(run, seed, status, message, nan, draw_deltas(spec, seed, run), wall, windows=win)
 
 
-def log_path(spec: Spec, seed: int) -> Path:
-    """Parquet log of run ``seed`` in ``spec.log_dir``."""
+def log_path(spec: Spec, seed: int, run: int = 0) -> Path:
+    """Parquet log of run ``seed`` in ``spec.log_dir`` (of design row ``run`` when the ensemble has a design)."""
     assert spec.log_dir is not None
-    return Path(spec.log_dir) / f"{spec.scenario.name}__{spec.controller}__seed{seed}.parquet"
+    tag = f"seed{seed}" if spec.draws is None else f"row{run}__seed{seed}"
+    return Path(spec.log_dir) / f"{spec.scenario.name}__{spec.controller}__{tag}.parquet"
 
 
 def run_one(spec: Spec, run: int, seed: int) -> RunRecord:
     """``prepare`` + ``execute`` of one seed; a failure of the run (not of the ensemble) is a record."""
     t0 = time.perf_counter()
     try:
-        r = prepare(spec.scenario, spec.controller, seed, spec.log_every)
+        r = prepare(spec.scenario_of(run), spec.controller, seed, spec.log_every)
         res = execute(r)
     except Exception as exc:  # e.g. a drawn plant that cannot hover, or a design that fails for it
         return _failed(spec, run, seed, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
@@ -127,7 +137,7 @@ def run_one(spec: Spec, run: int, seed: int) -> RunRecord:
         from ..io.logs import write_log
 
         try:
-            log = str(write_log(res, log_path(spec, seed)))
+            log = str(write_log(res, log_path(spec, seed, run)))
         except OSError as exc:
             status, message = "error", f"log not written: {exc}" + (f"; {message}" if message else "")
     return RunRecord(run, seed, status, message, metrics, delta, time.perf_counter() - t0, log, win, res.wall_time)

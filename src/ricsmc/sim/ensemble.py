@@ -30,6 +30,7 @@ __all__ = ["simulate_many", "EnsembleResult", "UNCERTAINTY_MODES", "MAX_CHUNK", 
 #: ``uncertainty=`` choices: the scenario's own [uncertainty] table, or its level and parameters in a mode
 UNCERTAINTY_MODES = ("random", "worst", "none", "scenario")
 MAX_CHUNK = 32  # runs per task at most (automatic chunking)
+DEFAULT_DRAWS = 64  # rows of an lhs or random design when draws is not given
 MAX_SEED = 2**63 - 1
 MAX_WORKERS = 1024
 
@@ -93,6 +94,9 @@ def simulate_many(
     chunk_size: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     worker_init: Callable[[], None] | None = None,
+    design: str | None = None,
+    design_parameters: Sequence[str] | None = None,
+    draws: int | None = None,
 ) -> EnsembleResult:
     """Run ``scenario`` with ``controller`` once per seed and tabulate the metrics of every run.
 
@@ -121,6 +125,17 @@ def simulate_many(
     worker_init
         Picklable callable run once in each worker process before its first run (e.g. to register a law);
         not called when running in-process.
+    design
+        ``None``: each seed draws its plant by ``uncertainty``. Else every row of a design over the box
+        (:mod:`ricsmc.sim.designs`) runs once per seed, the seeds giving the sensor noise (rows outer:
+        run = row * n_seeds + seed index; column ``design_row``): ``"vertices"`` (all 2^n vertices),
+        ``"lhs"`` / ``"random"`` (``draws`` plants of a Latin hypercube / uniform design seeded by the
+        scenario's seed).
+    design_parameters
+        The parameters the design spans (default: the profile's ``vertex_parameters`` for vertices, the
+        scenario's ``uncertainty.parameters`` otherwise); the others keep their nominal values.
+    draws
+        Rows of an ``lhs`` or ``random`` design (default ``DEFAULT_DRAWS``).
 
     Returns
     -------
@@ -146,8 +161,9 @@ def simulate_many(
     if keep_logs and log_dir is None:
         raise ConfigError("keep_logs=True needs log_dir, the folder for the runs' Parquet logs")
     every = sc.log_every if log_dir is not None else sc.n_periods
-    spec = W.Spec(sc, name, int(every), tuple(sc.uncertainty.parameters),
-                  None if log_dir is None else str(log_dir), worker_init)  # fmt: skip
+    params, design_rows, seed_list, rows = _design(sc, design, design_parameters, draws, seed_list)
+    spec = W.Spec(sc, name, int(every), params, None if log_dir is None else str(log_dir), worker_init,
+                  design_rows)  # fmt: skip
 
     t0 = time.perf_counter()
     W.probe(spec)
@@ -179,7 +195,33 @@ def simulate_many(
             backend = f"processes ({n_workers})"
             W.run_pool(spec, _chunks(seed_list, size), n_workers, collect)
     cols = build_columns(records, spec.params, W.window_names(spec))
-    return EnsembleResult(sc, name, cols, time.perf_counter() - t0, backend)
+    if rows is not None:
+        cols["design_row"] = np.repeat(rows, 2)
+    return EnsembleResult(sc, name, cols, time.perf_counter() - t0, backend, design or "")
+
+
+def _design(sc: Scenario, design: str | None, parameters: Sequence[str] | None, draws: int | None,
+            seeds: np.ndarray) -> tuple[tuple[str, ...], tuple[UncertaintyConfig, ...] | None, np.ndarray,
+                                        np.ndarray | None]:  # fmt: skip
+    """(delta columns, per-run uncertainty, per-run seeds, per-run design row) of a design: every row of the
+    design once per seed, rows outer (see :func:`simulate_many`)."""
+    if design is None:
+        if parameters is not None or draws is not None:
+            raise ConfigError("design_parameters and draws need a design (vertices, lhs or random)")
+        return tuple(sc.uncertainty.parameters), None, seeds, None
+    from .designs import design_deltas, design_parameters, design_uncertainties
+
+    params = design_parameters(sc, design, parameters)
+    if design == "vertices":
+        if draws is not None:
+            raise ConfigError("draws: a vertex design has 2^n rows (n parameters); draws is for lhs and random")
+        deltas = design_deltas(design, params, sc.uncertainty.level)
+    else:
+        n = DEFAULT_DRAWS if draws is None else _positive("draws", draws, 10_000_000)
+        deltas = design_deltas(design, params, sc.uncertainty.level, n, sc.seed)
+    unc = design_uncertainties(sc, deltas, params)
+    rows = np.repeat(np.arange(len(deltas), dtype=np.int64), len(seeds))
+    return params, tuple(unc[int(r)] for r in rows), np.tile(seeds, len(deltas)).astype(np.int64), rows
 
 
 def _chunk_size(chunk_size: int | None, total: int, slots: int) -> int:
