@@ -53,6 +53,22 @@ def dask_client():
         yield client
 
 
+def test_a_scheduler_address_runs_without_a_default_client(short_paper):
+    """Oracle: second implementation (the in-process table) and the reported failure of issue 15. Given a
+    scheduler *address*, simulate_many makes its own Client (not the default client); the results must arrive
+    (distributed's as_completed once looked up a default client and raised "No clients found")."""
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=":0",
+                                       silence_logs=logging.ERROR)  # fmt: skip
+    with cluster:
+        with pytest.raises(ValueError):
+            distributed.default_client()  # no default client exists in this test
+        res = simulate_many(short_paper, "pid", seeds=3, client=cluster.scheduler_address, chunk_size=1)
+    seq = simulate_many(short_paper, "pid", seeds=3, workers=1)
+    assert res.backend.startswith("dask")
+    _same_table(seq, res)
+
+
 def _stiff_motor():
     """Open loop u1 = 0.5 from rest at Ts = 0.1 s, one RK4 step per period, nominal main motor lag
     T1 = 36 ms drawn within +-30 %: h / T1 in [2.14, 3.97] straddles RK4's real stability limit 2.785."""

@@ -28,6 +28,8 @@ __all__ = [
     "invariant_set_radius",
     "reaching_time_bound",
     "gains_from_paper",
+    "lumped_uncertainty_bound",
+    "boundary_layer_cover",
     "loop_margins",
 ]
 
@@ -355,6 +357,45 @@ def gains_from_paper(a_n: float, lambda1: float, lambda2: float, k: float = 0.0)
     lambda2 = _nonnegative("lambda2", lambda2)
     k = _half_open_unit("k", k)
     return a_n * lambda1 / (1.0 - k), a_n * lambda2 / (1.0 - k)
+
+
+def lumped_uncertainty_bound(*, inertia: float, viscous: float, coulomb: float, level: float, rate_max: float,
+                             accel_max: float, disturbance_max: float = 0.0,
+                             reaction_max: float = 0.0) -> float:  # fmt: skip
+    """A-priori bound D of the lumped uncertainty of one axis that the switching and RIC terms must carry [N*m].
+
+    With the nominal model compensated (gravity, friction at the reference rate, couplings, inertia in the
+    equivalent control), what is left of the torque balance of the sliding dynamics is::
+
+        a sigma' = -(eta1 sigma + eta2 sat(sigma/Phi))/(1-k) + Delta,
+        |Delta| <= D = d_max + level (B |dq_ref|_max + C + a_n |ddq_ref|_max + r_max)
+
+    the external disturbance (wind torque ``disturbance_max``), the relative error ``level`` of the friction at
+    the peak reference rate, of the inertia on the peak reference acceleration, and of the reaction torque
+    (``reaction_max`` = nominal reaction torque at full input; 0 on the elevation). The feedback parts of the
+    equivalent control (2 Lambda e' + Lambda^2 e) are small inside the layer and are not counted; neither are
+    the actuator's lag and the observer's error, which the loop's linear gain must tolerate. All arguments
+    are >= 0.
+    """
+    vals = {"inertia": inertia, "viscous": viscous, "coulomb": coulomb, "level": level, "rate_max": rate_max,
+            "accel_max": accel_max, "disturbance_max": disturbance_max, "reaction_max": reaction_max}  # fmt: skip
+    for name, v in vals.items():
+        _nonnegative(name, v)
+    return disturbance_max + level * (viscous * rate_max + coulomb + inertia * accel_max + reaction_max)
+
+
+def boundary_layer_cover(eta1: float, eta2: float, phi: float, k: float = 0.0) -> float:
+    """Torque the law opposes to sigma at the edge of its boundary layer, (eta2 + eta1 Phi)/(1 - k) [N*m].
+
+    Sizing rule: if it is at least the lumped bound D (:func:`lumped_uncertainty_bound`), then on |sigma| = Phi
+    ``sigma sigma' <= -Phi ((eta2 + eta1 Phi)/(1-k) - D)/a <= 0``, so the layer |sigma| <= Phi is positively
+    invariant (the boundary-layer form of (35)-(37)).
+    """
+    _nonnegative("eta1", eta1)
+    _nonnegative("eta2", eta2)
+    _nonnegative("phi", phi)
+    k = _half_open_unit("k", k)
+    return (eta2 + eta1 * phi) / (1.0 - k)
 
 
 # --------------------------------------------------------------------------------------------------

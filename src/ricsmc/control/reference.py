@@ -1,10 +1,18 @@
 """Smooth reference generation supplying q, dq, ddq (model_facts §4: a raw step has no ddq).
 
-A raw signal r(t) (constant, steps, sine, ramp or CSV samples held) passes through the critically damped
+A raw signal r(t) (constant, steps, sine, ramp or CSV samples held) passes, optionally, through a command
+shaper (a slew-rate limiter, |dr_s/dt| <= R, ``max_rate_deg_s``) and then through the critically damped
 third-order prefilter F(s) = w^3 / (s + w)^3, whose states are q_ref, dq_ref, ddq_ref. The filter is
 discretised exactly for a ZOH input at the sample time (matrix exponential), so q_ref is C^1 and ddq_ref
 continuous; the prefilter starts at rest at the initial plant angle. :class:`ReferenceStream` produces it
 chunk by chunk, carrying the filter state, so that a long run never holds its whole reference.
+
+The shaper bounds what the reference asks of the actuators, the same for every controller: the prefilter's
+impulse response w^3 t^2 exp(-w t)/2 is positive, so a shaped signal with |dr_s/dt| <= R gives
+|dq_ref| <= R and |ddq_ref| <= R max_t w^3 t^2 exp(-w t)/2 = 2 e^-2 w R (at t = 2/w). It starts at the
+prefilter's start q0 and moves towards the raw signal by at most R Ts per period; with R = 0 it is off and the
+reference is the prefilter of the raw signal, to the last bit. The logged ``psi_ref`` / ``phi_ref`` are the
+shaped and filtered references the controller tracked.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.linalg
+from numba import njit
 
 from .._config import ConfigError, param
 
@@ -30,6 +39,7 @@ __all__ = [
     "read_csv",
     "signal_range",
     "MAX_CSV_BYTES",
+    "slew_limit",
 ]
 
 MAX_CSV_BYTES = 16 << 20  # larger input files are refused (they are embedded in every log)
@@ -68,6 +78,8 @@ class AxisReference:
     slope_deg_s: float = param(0.0, "deg/s", -100.0, 100.0, "ramp slope (clipped at the output limits)")
     csv_path: str = param("", doc="CSV file with columns t [s], value_deg [deg] (csv), held between rows")
     smoothing: float = param(2.0, "rad/s", 0.01, 1000.0, "prefilter bandwidth w of w^3/(s+w)^3")
+    max_rate_deg_s: float = param(0.0, "deg/s", 0.0, 1e4, "command shaper: slew-rate limit R of the raw signal "
+                                  "before the prefilter (|dq_ref| <= R); 0 = off")  # fmt: skip
 
     def check(self, path: str) -> None:
         """Cross-field checks: at least one level; for steps one instant per level, non-decreasing."""
@@ -170,6 +182,23 @@ def _discrete_prefilter(w: float, ts: float) -> tuple[np.ndarray, np.ndarray]:
     return e[:3, :3].copy(), e[:3, 3].copy()
 
 
+@njit(cache=True)
+def slew_limit(r: np.ndarray, x0: float, step: float, out: np.ndarray) -> float:
+    """Command shaper: out[k] = out[k-1] + clip(r[k] - out[k-1], -step, step), out[-1] = x0; returns out[-1].
+
+    ``step`` = R Ts, the largest change per period."""
+    x = x0
+    for k in range(r.shape[0]):
+        d = r[k] - x
+        if d > step:
+            d = step
+        elif d < -step:
+            d = -step
+        x += d
+        out[k] = x
+    return x
+
+
 def _default_run() -> Callable[..., None]:
     from ..sim import _kernels
 
@@ -192,6 +221,8 @@ class ReferenceStream:
         self.ref, self.lo, self.hi, self.path = ref, lo_deg, hi_deg, path
         self.ad, self.bd = discrete_prefilter(ref.smoothing, ts)
         self.x = np.array([q0, 0.0, 0.0])
+        self.slew_step = math.radians(ref.max_rate_deg_s) * ts  # rad per period; 0 = no shaper
+        self.shaped = q0  # the shaper's output at the last period
         self.table = read_csv(ref.csv_path, path) if ref.kind == "csv" else None
         self.run = run or _default_run()
         raw_signal(ref, np.zeros(1), lo_deg, hi_deg, path, self.table)  # validates the spec
@@ -200,6 +231,10 @@ class ReferenceStream:
     def chunk(self, t: np.ndarray) -> np.ndarray:
         """(m, 3) q, dq, ddq [rad, rad/s, rad/s^2] at the times ``t`` of the next chunk."""
         r = raw_signal(self.ref, t, self.lo, self.hi, self.path, self.table, check=False)
+        if self.slew_step > 0.0:
+            shaped = np.empty_like(r)
+            self.shaped = slew_limit(np.ascontiguousarray(r), self.shaped, self.slew_step, shaped)
+            r = shaped
         out = np.empty((t.shape[0], 3))
         self.run(self.ad, self.bd, self.x, np.ascontiguousarray(r), out)
         return out

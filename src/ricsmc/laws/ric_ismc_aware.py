@@ -46,7 +46,7 @@ import scipy.linalg
 from numba import njit
 
 from .._config import ConfigError, param
-from ..actuator import FB_SIDE, FB_U, ActuatorDesign
+from ..actuator import FB_SIDE, FB_U, ActuatorDesign, inverse_propeller
 from ..control.estimator import velocity_filter_update
 from ..control.surface import sliding_variable, switching
 from ._common import check_velocity_filter, preload_sigma, sliding_band
@@ -91,7 +91,19 @@ REAC_ROT = 48  # 1: reaction driven by the rotor variable w1 (TRMS), 0: by u1 (C
 C_GRAV = 49  # 1: compensate gravity
 C_FRIC = 50  # 1: compensate viscous and Coulomb friction
 C_COUP = 51  # 1: compensate gyroscopic, centrifugal and reaction torques
-NP = 52
+MINV = 52  # 1: the law inverts the motor through its model and outputs voltages (motor_inversion = "model")
+MT_G = 53  # T_m / T_c of the model inversion
+MGAIN = 54  # motor static gain [rotor variable / MU]
+MSIGN = 55  # 1: signed rotor
+MORD = 56  # motor order (0, 1, 2)
+CINT = 57  # 1: conditional integrator (frozen while |sigma| > Phi as well)
+FREF = 58  # 1: friction compensated at the reference rate
+C_DIST = 59  # share g_d of the observer's disturbance estimate d fed forward (0 = off)
+REAC_F = 60  # exp(-Ts/T_f): first-order low-pass of u1 before the reaction model (azimuth row; 0 = none)
+CMD_F = 61  # exp(-Ts/T_cmd): first-order low-pass of the torque demand (0 = none)
+AX4 = 62  # 62..64: observer Ad[0..2, 3], the disturbance rate's column (observer_order = 4; else 0)
+LG4 = 65  # observer gain of the disturbance rate (observer_order = 4; else 0)
+NP = 66
 
 # state columns
 VF1 = 0  # velocity filter: filtered angle [rad]
@@ -107,7 +119,10 @@ TK = 9  # modelled torques but the rotor's and the disturbance d, at the last es
 KG = 10  # its gravity part
 KF = 11  # its friction part
 KC = 12  # its coupling part
-NS = 13
+RU = 13  # low-passed u1 driving the reaction model (azimuth row)
+TF = 14  # low-passed torque demand [N*m]
+D1H = 15  # observer: disturbance rate [N*m/s] (observer_order = 4)
+NS = 16
 
 
 @dataclass(frozen=True)
@@ -123,6 +138,9 @@ class RicIsmcAwareConfig:
     anti_windup: bool = param(True, doc="conditional integration while saturated")
     estimator: str = param("observer", doc="rate estimate: model-based observer, or the filtered derivative",
                            choices=("observer", "filter"))  # fmt: skip
+    observer_order: int = param(3, "", 3, 4, "observer states: 3 = (q, q', d) with a constant-in-the-mean d; "
+                                "4 = (q, q', d, d') with a ramp model of d (its lag to a slowly varying torque is "
+                                "then of second order in omega/omega_o)")  # fmt: skip
     observer_bandwidth: Pair = param((15.0, 10.0), "rad/s", 0.1, 500.0, "triple observer pole omega_o")
     velocity_cutoff: Pair = param((40.0, 40.0), "rad/s", 0.1, 1e4, "velocity filter natural frequency (filter)")
     velocity_damping: float = param(0.8, "", 0.1, 2.0, "velocity filter damping ratio (filter)")
@@ -132,21 +150,43 @@ class RicIsmcAwareConfig:
     lead_stages: tuple[int, int] = param((2, 1), "", 0, 2, "inverse-motor lead stages of the actuator stage")
     lead_tc: Pair = param((0.05, 0.1), "s", 1e-3, 10.0, "fast pole T_c of each lead stage")
     preload_integrator: bool = param(True, doc="bumpless start: preload the integral with the residual trim torque")
+    motor_inversion: str = param("lead", doc="lead: the actuator stage's inverse-motor lead on the nominal T; "
+                                 "model: the law inverts the motor through its model run on the applied voltage "
+                                 "and outputs voltages", choices=("lead", "model"))  # fmt: skip
+    motor_tc: Pair = param((0.1, 0.1), "s", 1e-3, 10.0, "closed-loop time constant T_c of the model inversion "
+                           "(motor_inversion = model)")  # fmt: skip
+    integrator: str = param("saturation", doc="saturation: frozen while the input saturates in the direction e "
+                            "pushes; conditional: also frozen while |sigma| > Phi (reaching phase)",
+                            choices=("saturation", "conditional"))  # fmt: skip
+    disturbance_gain: Pair = param((0.0, 0.0), "", 0.0, 1.0, "share g_d of the observer's lumped disturbance "
+                                   "estimate d fed forward, tau += -g_d d (estimator = observer); 0 = off")  # fmt: skip
+    reaction_filter_tc: float = param(0.0, "s", 0.0, 10.0, "time constant of the low-pass on u1 before the "
+                                      "reaction-torque model; 0 = u1 as applied")  # fmt: skip
+    command_filter_tc: Pair = param((0.0, 0.0), "s", 0.0, 1.0, "time constant of a first-order low-pass "
+                                    "on the torque demand (noise out of the voltages); 0 = none")  # fmt: skip
+    friction_rate: str = param("estimate", doc="rate the friction compensation is evaluated at: the observer's "
+                               "estimate or the reference rate", choices=("estimate", "reference"))  # fmt: skip
 
 
 def observer_gain(ad: np.ndarray, omega_o: float, ts: float) -> np.ndarray:
-    """Gain L (3,) placing the eigenvalues of (I - L C) Ad, C = (1, 0, 0), at exp(-omega_o Ts) (triple).
+    """Gain L (n,) placing the n eigenvalues of (I - L C) Ad, C = (1, 0, ..., 0), at exp(-omega_o Ts).
 
     (I - L C) Ad = Ad - L (C Ad): the observer of the pair (Ad, C Ad); Ackermann's formula
-    L = phi(Ad) O^-1 e3 with O = [C Ad; C Ad^2; C Ad^3] and phi(z) = (z - p)^3.
+    L = phi(Ad) O^-1 e_n with O = [C Ad; C Ad^2; ...; C Ad^n] and phi(z) = (z - p)^n (n = 3 or 4).
     """
+    n = ad.shape[0]
     p = math.exp(-omega_o * ts)
-    c = np.array([1.0, 0.0, 0.0])
-    rows = [c @ np.linalg.matrix_power(ad, j) for j in (1, 2, 3)]
+    c = np.zeros(n)
+    c[0] = 1.0
+    rows = [c @ np.linalg.matrix_power(ad, j) for j in range(1, n + 1)]
     obs = np.vstack(rows)
-    eye = np.eye(3)
-    phi = (ad - p * eye) @ (ad - p * eye) @ (ad - p * eye)
-    return phi @ np.linalg.solve(obs, np.array([0.0, 0.0, 1.0]))
+    eye = np.eye(n)
+    phi = ad - p * eye
+    for _ in range(n - 1):
+        phi = phi @ (ad - p * eye)
+    e_n = np.zeros(n)
+    e_n[-1] = 1.0
+    return phi @ np.linalg.solve(obs, e_n)
 
 
 def _frozen(*arrays: np.ndarray) -> Any:
@@ -188,15 +228,21 @@ def motor_zoh(order: int, t_m: float, gain: float, ts: float) -> tuple[np.ndarra
 
 
 @functools.lru_cache(maxsize=64)
-def _observer_model(a_n: float, ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH (Ad, Bd) of q'' = (tau + d)/a_n, d' = 0, states (q, q', d), input tau."""
-    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0 / a_n], [0.0, 0.0, 0.0]])
-    b = np.array([0.0, 1.0 / a_n, 0.0])
-    m = np.zeros((4, 4))
-    m[:3, :3] = a * ts
-    m[:3, 3] = b * ts
+def _observer_model(a_n: float, ts: float, order: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH (Ad, Bd) of q'' = (tau + d)/a_n with d' = 0, states (q, q', d) (order 3), or d' = d1, d1' = 0,
+    states (q, q', d, d1) (order 4); input tau."""
+    if order == 3:
+        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0 / a_n], [0.0, 0.0, 0.0]])
+        b = np.array([0.0, 1.0 / a_n, 0.0])
+    else:
+        a = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0 / a_n, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
+        b = np.array([0.0, 1.0 / a_n, 0.0, 0.0])
+    n = order
+    m = np.zeros((n + 1, n + 1))
+    m[:n, :n] = a * ts
+    m[:n, n] = b * ts
     e = scipy.linalg.expm(m)
-    return _frozen(e[:3, :3].copy(), e[:3, 3].copy())
+    return _frozen(e[:n, :n].copy(), e[:n, n].copy())
 
 
 @njit(inline="always")
@@ -230,14 +276,38 @@ def _known_torques(P, S, r_in):
 @njit(inline="always")
 def _observe(P, S, i, y, tau_prev):
     """Predict with the last period's known torque, correct with the angle ``y``."""
-    q, v, d = S[i, QH], S[i, VH], S[i, DH]
-    qp = P[i, AD + 0] * q + P[i, AD + 1] * v + P[i, AD + 2] * d + P[i, BD + 0] * tau_prev
-    vp = P[i, AD + 3] * q + P[i, AD + 4] * v + P[i, AD + 5] * d + P[i, BD + 1] * tau_prev
-    dp = P[i, AD + 6] * q + P[i, AD + 7] * v + P[i, AD + 8] * d + P[i, BD + 2] * tau_prev
+    q, v, d, d1 = S[i, QH], S[i, VH], S[i, DH], S[i, D1H]
+    qp = P[i, AD + 0] * q + P[i, AD + 1] * v + P[i, AD + 2] * d + P[i, BD + 0] * tau_prev + P[i, AX4 + 0] * d1
+    vp = P[i, AD + 3] * q + P[i, AD + 4] * v + P[i, AD + 5] * d + P[i, BD + 1] * tau_prev + P[i, AX4 + 1] * d1
+    dp = P[i, AD + 6] * q + P[i, AD + 7] * v + P[i, AD + 8] * d + P[i, BD + 2] * tau_prev + P[i, AX4 + 2] * d1
     innov = y - qp
     S[i, QH] = qp + P[i, LG + 0] * innov
     S[i, VH] = vp + P[i, LG + 1] * innov
     S[i, DH] = dp + P[i, LG + 2] * innov
+    S[i, D1H] = d1 + P[i, LG4] * innov
+
+
+@njit(inline="always")
+def _invert_motor(P, S, i, tau):
+    """Voltage that drives the motor model from its present state towards the rotor variable of ``tau``.
+
+    w_d = inverse rotor curve of tau; with g = T_m/T_c, order 2:  wa_d = wm + g (w_d - wm),
+    u = (wa + g (wa_d - wa)) / gain  (each lag stage closed at 1/T_c on the model's states); order 1:
+    u = (wm + g (w_d - wm)) / gain; order 0: u = w_d / gain. The model runs on the applied (saturated)
+    voltage, so the inversion never winds up.
+    """
+    w_d = inverse_propeller(tau, P[i, PA], P[i, PB], P[i, MSIGN])
+    g = P[i, MT_G]
+    order = P[i, MORD]
+    wa, wm = S[i, WA], S[i, WM]
+    if order > 1.5:
+        wa_d = wm + g * (w_d - wm)
+        w = wa + g * (wa_d - wa)
+    elif order > 0.5:
+        w = wm + g * (w_d - wm)
+    else:
+        w = w_d
+    return w / P[i, MGAIN]
 
 
 @njit
@@ -247,7 +317,8 @@ def step(P, S, t, y, r, fb, cmd, diag):
     if obs:
         # rotor models advanced over the last period with the voltages the actuator applied
         u_prev0 = fb[0, FB_U]
-        r_in = S[0, WM] if P[1, REAC_ROT] > 0.5 else u_prev0
+        S[1, RU] = P[1, REAC_F] * S[1, RU] + (1.0 - P[1, REAC_F]) * u_prev0
+        r_in = S[0, WM] if P[1, REAC_ROT] > 0.5 else S[1, RU]
         S[1, ZR] = P[1, REAC_E] * S[1, ZR] + (1.0 - P[1, REAC_E]) * r_in
         for i in range(2):
             u_prev = fb[i, FB_U]
@@ -258,14 +329,19 @@ def step(P, S, t, y, r, fb, cmd, diag):
             # torque over the last period: the rotor's at its mean speed plus the rest at the period's start
             tau_prev = S[i, TK] + _prop(P[i, PA], P[i, PB], w_mean)
             _observe(P, S, i, y[i], tau_prev)
-        r_in = S[0, WM] if P[1, REAC_ROT] > 0.5 else u_prev0
+        r_in = S[0, WM] if P[1, REAC_ROT] > 0.5 else S[1, RU]
         _known_torques(P, S, r_in)
     for i in range(2):
         ts, a_n, lam, k = P[i, TS], P[i, A_N], P[i, LAM], P[i, KK]
         if obs:
             q = S[i, QH]
             rate = S[i, VH]
-            comp = -(P[i, C_GRAV] * S[i, KG] + P[i, C_FRIC] * S[i, KF] + P[i, C_COUP] * S[i, KC])
+            fric = S[i, KF]
+            if P[i, FREF] > 0.5:  # friction (41), (45) at the reference rate: smooth, noise-free
+                vr = r[i, 1]
+                fric = -(P[i, COUL] * math.tanh(vr * P[i, INV_VC]) + P[i, VISC] * vr)
+            comp = -(P[i, C_GRAV] * S[i, KG] + P[i, C_FRIC] * fric + P[i, C_COUP] * S[i, KC])
+            comp -= P[i, C_DIST] * S[i, DH]
         else:
             S[i, VF1], S[i, VF2] = velocity_filter_update(S[i, VF1], S[i, VF2], y[i], P[i, WF], P[i, ZF], ts)
             q = y[i]
@@ -280,9 +356,14 @@ def step(P, S, t, y, r, fb, cmd, diag):
         tau = tau_eq + comp + tau_dhat + tau_v  # (12)
         side = fb[i, FB_SIDE]
         frozen = P[i, AW] > 0.5 and ((side > 0.5 and e < 0.0) or (side < -0.5 and e > 0.0))
+        if P[i, CINT] > 0.5 and abs(sigma) > P[i, PHI_BL]:
+            frozen = True
         if not frozen:
             S[i, IE] += ts * e
-        cmd[i] = tau
+        if P[i, CMD_F] > 0.0:
+            S[i, TF] = P[i, CMD_F] * S[i, TF] + (1.0 - P[i, CMD_F]) * tau
+            tau = S[i, TF]
+        cmd[i] = _invert_motor(P, S, i, tau) if P[i, MINV] > 0.5 else tau
         diag[i, D_SIGMA] = sigma
         diag[i, D_DHAT] = tau_dhat
         diag[i, D_TAU] = tau
@@ -313,7 +394,13 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
         p[OBS] = 1.0 if obs else 0.0
         ad, bd = _observer_model(a_n, ts)
         p[AD : AD + 9], p[BD : BD + 3] = ad.ravel(), bd
-        if obs:
+        if obs and cfg.observer_order == 4:
+            ad4, _ = _observer_model(a_n, ts, 4)
+            p[AD : AD + 9] = ad4[:3, :3].ravel()
+            p[AX4 : AX4 + 3] = ad4[:3, 3]
+            gain = observer_gain(ad4, cfg.observer_bandwidth[i], ts)
+            p[LG : LG + 3], p[LG4] = gain[:3], gain[3]
+        elif obs:
             p[LG : LG + 3] = observer_gain(ad, cfg.observer_bandwidth[i], ts)
         phi, gam, avg = motor_zoh(nom.motor_order[i], nom.motor_T[i], nom.motor_gain[i], ts)
         p[MPHI : MPHI + 4], p[MGAM : MGAM + 2], p[MAVG : MAVG + 3] = phi.ravel(), gam, avg
@@ -322,6 +409,14 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
         p[C_GRAV] = 1.0 if cfg.compensate_gravity else 0.0
         p[C_FRIC] = 1.0 if cfg.compensate_friction else 0.0
         p[C_COUP] = 1.0 if cfg.compensate_coupling else 0.0
+        p[MINV] = 1.0 if cfg.motor_inversion == "model" else 0.0
+        p[MT_G] = nom.motor_T[i] / cfg.motor_tc[i]
+        p[MGAIN], p[MSIGN], p[MORD] = nom.motor_gain[i], 1.0 if nom.prop_signed[i] else 0.0, nom.motor_order[i]
+        p[CINT] = 1.0 if cfg.integrator == "conditional" else 0.0
+        p[FREF] = 1.0 if cfg.friction_rate == "reference" else 0.0
+        p[C_DIST] = cfg.disturbance_gain[i]
+        tcf = cfg.command_filter_tc[i]
+        p[CMD_F] = math.exp(-ts / tcf) if tcf > 0.0 else 0.0
     P[0, TAU_G], P[0, G_OFF] = nom.tau_g, nom.gravity_offset
     P[1, G_OFF] = nom.gravity_offset
     P[0, GYRO], P[0, GYRO_TQ], P[0, CENTRI] = nom.gyro, 1.0 if nom.gyro_from_torque else 0.0, nom.centrifugal
@@ -329,6 +424,7 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
     P[1, REAC_R] = nom.reaction_Tz / nom.reaction_Tp
     P[1, REAC_E] = math.exp(-ts / nom.reaction_Tp)
     P[1, REAC_ROT] = 1.0 if nom.reaction_from_rotor else 0.0
+    P[1, REAC_F] = math.exp(-ts / cfg.reaction_filter_tc) if cfg.reaction_filter_tc > 0.0 else 0.0
     # start: observer at the measured angles and at rest, rotor models at the applied inputs' steady state
     w0 = [model.u0[i] * nom.motor_gain[i] for i in range(2)]
     for i in range(2):
@@ -336,6 +432,9 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
         S[i, WA] = S[i, WM] = w0[i]
     r_in = w0[0] if nom.reaction_from_rotor else model.u0[0]
     S[1, ZR] = r_in
+    S[1, RU] = model.u0[0]
+    for i in range(2):
+        S[i, TF] = nom.prop(i, w0[i])  # the torque applied at the start
     # the modelled torques at rest: gravity on the elevation, the steady reaction torque on the azimuth
     S[0, KG] = -nom.gravity(model.y0[0])
     S[1, KC] = -nom.reaction_K * r_in
@@ -351,7 +450,13 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
             if P[i, ETA1] > 0.0:
                 target = (tau0 - comp) * (1.0 - cfg.k)
                 S[i, IE] = preload_sigma(-target, P[i, ETA1], P[i, ETA2], P[i, PHI_BL]) / P[i, LAM] ** 2
-    act = ActuatorDesign("torque", cfg.lead_stages, cfg.lead_tc)
+    if cfg.motor_inversion == "model":
+        if not obs:
+            raise ConfigError(f"{path}.motor_inversion = 'model' needs estimator = 'observer' (the motor model is "
+                              f"the observer's)")  # fmt: skip
+        act = ActuatorDesign("voltage")
+    else:
+        act = ActuatorDesign("torque", cfg.lead_stages, cfg.lead_tc)
     info = {"eta1": P[:, ETA1].tolist(), "eta2": P[:, ETA2].tolist(), "sigma_band": sliding_band(cfg, ts),
             "observer_gain": P[:, LG : LG + 3].tolist() if obs else None}  # fmt: skip
     return Design(P, S, act, info)

@@ -333,7 +333,9 @@ def run_dask(spec: Spec, chunks: Sequence[Chunk], client: Any, on_records: OnRec
         for cid, pairs in chunks
     }
     try:
-        for f in dask_completed(list(futures)):
+        # loop=: a Client made with set_as_default=False is not the default client, which as_completed would
+        # otherwise look up (ValueError "No clients found" against a real scheduler)
+        for f in dask_completed(list(futures), loop=client.loop):
             pairs = futures[f]
             try:
                 records = f.result()
