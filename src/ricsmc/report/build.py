@@ -8,6 +8,9 @@ folder (``logs/study.json``) it writes::
     out_dir/claims.csv         the claims over seeds (ricsmc.report.claims.CLAIM_COLUMNS)
     out_dir/ensembles.csv      per ensemble: runs, failures, medians and p95 of the verdict metrics
     out_dir/loops.csv          loop margins per controller, elevation and axis (from loops.json)
+    out_dir/fair_verdicts.csv  with vertex ensembles: per section, metric and axis the worst vertex of each law
+                               beside its median over the random draws (ricsmc.report.claims.FAIR_COLUMNS)
+    out_dir/vertices_{scenario}__{controller}.csv, .html   the vertex map of each vertex ensemble
     out_dir/*.png              per section and configuration: Figs. 8-12, the zoom of Fig. 12, sigma with its
                                band, error bands over seeds, Bode plots, the verdicts; the map's figures
     out_dir/report.html        all of it, the raw configuration collapsed
@@ -39,11 +42,35 @@ from ..metrics import METRIC_COLUMNS, STEP_KEYS, compute_metrics
 from ..sim.result import SimResult
 from . import figures as F
 from . import html as H
-from .claims import CLAIM_COLUMNS, ROBUST_TARGET, SETTLE_DEG, evaluate_claims
-from .inputs import PLAN_FILE, LogError, Section, StudyPlan, find_inputs, load_ensemble, load_log
+from .claims import (
+    CLAIM_COLUMNS,
+    FAIR_COLUMNS,
+    ROBUST_TARGET,
+    SETTLE_DEG,
+    evaluate_claims,
+    fair_rows,
+    fair_summary,
+    vertex_configs,
+)
+from .inputs import PLAN_FILE, EnsembleEntry, LogError, Section, StudyPlan, find_inputs, load_ensemble, load_log
 from .literature import baselines_blocks, csv_name, read_baselines
 
-__all__ = ["build_report", "ReportOutput", "write_metrics_csv", "error_bands", "sigma_bands"]
+__all__ = ["build_report", "ReportOutput", "write_metrics_csv", "error_bands", "sigma_bands", "VERTEX_DIR",
+           "is_vertex_entry", "load_vertex_ensemble"]  # fmt: skip
+
+#: folder (relative to study.json) of the vertex ensembles; a plan entry whose table lies there is one
+VERTEX_DIR = "vertices"
+_ABSOLUTE = ("robust", "robust_vertices")  # claim keys of the absolute claim (on draws, at the vertices)
+_VERTEX_HOW = (
+    "<li>The absolute claim is judged at the vertices of the uncertainty box as well: the fraction of vertices on "
+    "which the law tracks (the same rule, per vertex), yes only when the RIC-ISMC tracks on every vertex; the "
+    "worst vertex of each law is named.</li><li>Robustness over the uncertainty box: every vertex of the box (the "
+    "profile's vertex parameters at ±level) ran once per law of the compared pair on each section's sim scenario. "
+    "Robust performance is judged at the worst case: per target, how many vertices meet it and the worst vertex; "
+    "the fair verdicts put each law's worst vertex beside its median over the random draws, say which law is the "
+    "more robust one at the worst vertex (margin as the comparisons, on the DOB-SMC's worst value), and whether "
+    "the median verdict agrees.</li>"
+)
 
 _GENERIC: tuple[tuple[str, str, Callable[..., Path], str | None], ...] = (
     ("elevation", "Elevation psi (user frame, deg) of every run against the reference, with the stops.", F.fig_angles,
@@ -73,6 +100,8 @@ class ReportOutput:
     zoom: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)
     ensembles: dict[tuple[str, str], Any] = field(default_factory=dict, repr=False)
     baselines: list[Any] = field(default_factory=list, repr=False)  # literature.BaselineSection per section
+    vertices: dict[tuple[str, str], Any] = field(default_factory=dict, repr=False)  # vertex ensembles
+    fair: list[dict[str, Any]] = field(default_factory=list)  # fair_verdicts.csv rows
 
 
 def _fmt(v: Any) -> str:
@@ -114,6 +143,31 @@ def _read_study(plan: StudyPlan, root: Path, files: list[Path]
         key = (entry.scenario, entry.controller, entry.kind)
         results[key], paths[key] = r, path
     return results, paths
+
+
+def is_vertex_entry(entry: EnsembleEntry) -> bool:
+    """True for a plan entry of a vertex ensemble (its table under :data:`VERTEX_DIR`)."""
+    return entry.table.startswith(f"{VERTEX_DIR}/")
+
+
+def load_vertex_ensemble(path: Path, scenario: str, controller: str) -> Any:
+    """The vertex ensemble of a table, checked against the plan's entry (:class:`LogError` otherwise): an
+    ensemble of ``scenario`` / ``controller`` with the design ``vertices`` (column ``design_row``)."""
+    import pyarrow as pa
+
+    from ..sim.ensemble import EnsembleResult
+
+    try:
+        ens = EnsembleResult.read_parquet(path)
+    except (pa.ArrowException, OSError, ValueError, KeyError, TypeError) as exc:
+        raise LogError(f"{path}: not a ricsmc ensemble table ({str(exc).strip().splitlines()[0]})") from None
+    if (ens.scenario.name, ens.controller) != (scenario, controller):
+        raise LogError(f"{path}: holds the ensemble {ens.scenario.name} / {ens.controller}, but {PLAN_FILE} lists "
+                       f"it for {scenario} / {controller}")  # fmt: skip
+    if ens.design != "vertices" or "design_row" not in ens.columns:
+        raise LogError(f"{path}: not a vertex ensemble (design {ens.design or 'none'!r}); {PLAN_FILE} lists it "
+                       f"under {VERTEX_DIR}/")  # fmt: skip
+    return ens
 
 
 def _read_generic(files: list[Path]) -> tuple[dict[tuple[str, str], SimResult], dict[tuple[str, str], Path]]:
@@ -351,7 +405,8 @@ def _section_figures(
             omega = loops.get("omega", {}).get(sec.name, [])
             add("bode", f"Loops at psi = {', '.join(f'{v:g}' for v in sec.loop_psi_deg)} deg", "bode",
                 partial(F.fig_bode, entries, omega))  # fmt: skip
-        rows = [r for r in claims if r["section"] == sec.name and r["configuration"] == cfg and r["key"] != "robust"]
+        rows = [r for r in claims if r["section"] == sec.name and r["configuration"] == cfg
+                and r["key"] not in _ABSOLUTE]  # fmt: skip
         add("verdicts", f"Verdicts over {len(plan.seeds)} seeds", "verdicts",
             partial(F.fig_verdicts, rows))  # fmt: skip
     return figs
@@ -388,6 +443,7 @@ def _study_page(
     claims: Sequence[Mapping[str, Any]], figs: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]],
     ens_rows: Sequence[Mapping[str, Any]], loop_rows: Sequence[Mapping[str, Any]], map_info: Mapping[str, Any] | None,
     scenarios: Mapping[str, Any], where: str, tables: Mapping[tuple[str, str], Any], extra: Sequence[str] = (),
+    vertices: Mapping[tuple[str, str], Any] | None = None, fair: Sequence[Mapping[str, Any]] = (),
 ) -> list[str]:  # fmt: skip
     n = len(plan.seeds)
     levels = " / ".join(f"±{100 * v:g} %" for v in sorted({e.scenario.uncertainty.level for e in tables.values()}))
@@ -397,7 +453,9 @@ def _study_page(
         "<h2>How to read this report</h2><ul>"
         f"<li>Every verdict is computed over {n} seeded runs per scenario and controller (seeds {seeds}, the same "
         f"seeds for both controllers of a configuration: the runs are paired; random parametric uncertainty of "
-        f"{levels} drawn per seed, the scenarios' wind and encoder noise), never from one run.</li>"
+        f"{levels} drawn per seed, the scenarios' wind and encoder noise), never from one run"
+        + ("; the verdicts at the vertices over every vertex of the box (below)" if vertices else "")
+        + ".</li>"
         f"<li>Comparative claims: median of the paired differences RIC-ISMC − DOB-SMC per axis, its 95 % bootstrap "
         f"interval and a margin of {100 * plan.margin_rel:g} % of the DOB-SMC's median (plus one encoder count for "
         "angle metrics): <b>yes</b> = the whole interval below −margin (RIC-ISMC lower), <b>no</b> = above +margin, "
@@ -410,7 +468,8 @@ def _study_page(
         f"axis: fraction of seeds finishing without stop contact and with every step segment settled within "
         f"{SETTLE_DEG:g} deg, Wilson 95 % interval; yes when the interval lies at or above {100 * ROBUST_TARGET:g} %, "
         "no when below. The stop flag is one per run (the kernel does not tell the axes apart).</li>"
-        f"<li>Logs: detailed runs every {plan.log_every} periods, zoom logs at the full rate, ensemble logs at "
+        + (_VERTEX_HOW if vertices else "")
+        + f"<li>Logs: detailed runs every {plan.log_every} periods, zoom logs at the full rate, ensemble logs at "
         f"{plan.band_hz:g} Hz; metrics always use every period. Durations scaled by {plan.duration_scale:g}. Built "
         f"from the files alone ({where}/{PLAN_FILE}); `ricsmc report` rebuilds it.</li>"
         f"<li>Verdicts overall: {_verdict_counts(claims)} ({len(verdicts)} rows, claims.csv).</li></ul>",
@@ -430,11 +489,13 @@ def _study_page(
             for caveat in _caveats(part):
                 line += f"<br><span class='note'>{H.esc(caveat)}</span>"
             blocks.append(line + "</p>")
-        blocks.append(H.claims_table([r for r in sec_claims if r["key"] != "robust"]))
+        blocks.append(H.claims_table([r for r in sec_claims if r["key"] not in _ABSOLUTE]))
         blocks.append("<h3>Absolute claim: tracking over the range, robust stability</h3>")
         blocks.append(H.claims_table([r for r in sec_claims if r["key"] == "robust"]))
+        blocks += _vertex_claim_blocks([r for r in sec_claims if r["key"] == "robust_vertices"])
         blocks.append("<h3>Seeded ensembles</h3>")
         blocks.append(_ensembles_table([r for r in ens_rows if r["scenario"] in sec.ensembles]))
+        blocks += _box_blocks(sec, vertices, fair, out)
         for cfg, pair in sec.configs.items():
             blocks.append(f"<h3>{H.esc(cfg)}: {H.esc(pair[0])} vs {H.esc(pair[1])}</h3>")
             for f in figs:
@@ -465,6 +526,137 @@ def _study_page(
         H.runs_table(runs),
         H.scenarios_block(scenarios),
     ]
+    return blocks
+
+
+def _vertex_claim_blocks(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The absolute claim at the vertices (claim rows ``robust_vertices``): per configuration and axis how many
+    vertices each law tracks on and its worst vertex, and the verdict (yes only on every vertex)."""
+    if not rows:
+        return []
+    head = ["configuration", "scenario", "axis", "RIC-ISMC tracks on", "its worst vertex", "DOB-SMC tracks on",
+            "its worst vertex", "verdict (RIC-ISMC on every vertex)"]  # fmt: skip
+    body = []
+    for r in rows:
+        n = int(r["n"])
+        body.append([str(r["configuration"]), str(r["scenario"]), str(r["axis"]),
+                     H.Cell(f"{int(r['n_track_ric'])} / {n}", "yes" if int(r["n_track_ric"]) == n else "no"),
+                     H.Cell(f"<code>{H.esc(r['worst_vertex_ric'])}</code>", "text"),
+                     H.Cell(f"{int(r['n_track_dob'])} / {n}", "yes" if int(r["n_track_dob"]) == n else "no"),
+                     H.Cell(f"<code>{H.esc(r['worst_vertex_dob'])}</code>", "text"),
+                     H.Cell(H.esc(str(r["verdict"])), f"text {H.esc(str(r['verdict']))}")])  # fmt: skip
+    window = H.esc(str(rows[0]["window"]).split(";")[1].strip()) if ";" in str(rows[0]["window"]) else ""
+    return [
+        "<h4>At the vertices of the uncertainty box (the worst case)</h4><p class='note'>The same rule on every "
+        f"vertex of the box ({window}): a vertex counts when its run finishes without stop contact and every "
+        "segment settles; the claim holds only when the RIC-ISMC tracks on every vertex (the DOB-SMC beside it). "
+        "The fractions over seeds above come from random interior draws and cannot show the worst case.</p>",
+        H.table(head, body),
+    ]
+
+
+_AGREE_CLASS = {"yes": "yes", "no": "no"}
+_WHO = {"yes": ("RIC-ISMC", "yes"), "no": ("DOB-SMC (baseline)", "no"), "tie": ("tie", "tie"),
+        "inconclusive": ("inconclusive", "inconclusive")}  # fmt: skip
+
+
+def _vertex_files(scenario: str, controller: str) -> str:
+    """Stem of the vertex map files of one vertex ensemble: ``vertices_{scenario}__{controller}``."""
+    return re.sub(r"[^\w.-]", "_", f"vertices_{scenario}__{controller}")
+
+
+def _box_blocks(sec: Section, vmaps: Mapping[tuple[str, str], Any] | None, fair: Sequence[Mapping[str, Any]],
+                out: Path) -> list[str]:  # fmt: skip
+    """The section "Robustness over the uncertainty box" of ``sec``: per configuration with vertex ensembles, the
+    targets met per vertex and the worst vertex of each law, the fair verdicts, the vertex map (failing vertices,
+    the full map collapsed)."""
+    from .vertices import RULE, grid_html
+
+    configs = vertex_configs(vmaps or {}, sec)
+    if not vmaps or not configs:
+        return []
+    e = H.esc
+    blocks = ["<h3>Robustness over the uncertainty box</h3>"]
+    for cfg, ric, dob in configs:
+        maps = {c: vmaps[(sec.sim, c)] for c in (ric, dob)}
+        m = maps[ric]
+        blocks.append(
+            f"<p><b>{e(cfg)}</b>: {e(ric)} vs {e(dob)} on every one of the {m.n_rows} vertices of the "
+            f"±{100 * m.level:g} % box over {e(', '.join(m.params))} (the other parameters nominal), on {e(sec.sim)} "
+            f"with {m.n_seeds} noise seed(s) per vertex (the scenario's seed). A vertex label is the signs of "
+            f"{e(' '.join(m.params))} in that order (+: nominal × {1 + m.level:g}, −: nominal × {1 - m.level:g}). "
+            "Robust performance is judged at the worst case, and the worst case of a box lies first at its "
+            "vertices; the random draws above probe its interior.</p>"
+            f"<p class='note'>{e(RULE)}</p>"
+        )
+        head = ["target"]
+        for c in (ric, dob):
+            head += [f"{c}: vertices meeting it", "worst vertex", "its value"]
+        body: list[list[Any]] = []
+        cells: list[Any] = ["every judged target"]
+        for vm in maps.values():
+            ok = vm.n_rows - vm.n_failing
+            cells += [H.Cell(f"{ok} / {vm.n_rows}", "yes" if ok == vm.n_rows else "no"), "", ""]
+        body.append(cells)
+        for k, tr in enumerate(m.results):
+            cells = [tr.target.title]
+            for vm in maps.values():
+                t = vm.results[k]
+                if t.target.judged:
+                    ok = vm.n_rows - len(t.failing)
+                    meet = H.Cell(f"{ok} / {vm.n_rows}", "yes" if ok == vm.n_rows else "no")
+                else:
+                    meet = H.Cell("not judged", "tie")
+                w = t.worst_row
+                label = str(vm.rows[w]["label"]) if w >= 0 else ""
+                cells += [meet, H.Cell(f"<code>{e(label)}</code>" + (" (did not finish)" if w >= 0 and
+                                                                     vm.rows[w]["not_finished"] else ""), "text"),
+                          t.worst_value()]  # fmt: skip
+            body.append(cells)
+        blocks += ["<h4>Targets met per vertex, and the worst vertex of each metric</h4>", H.table(head, body)]
+        rows = [r for r in fair if r["section"] == sec.name and r["configuration"] == cfg]
+        blocks.append("<h4>Fair verdicts: the worst vertex beside the median over the random draws</h4>")
+        blocks.append("<p>" + " ".join(f"<b>{e(t)}</b>" for t in fair_summary(rows, ric, dob)) + "</p>")
+        fhead = ["metric", "axis", f"{ric}: worst vertex", "value", "median of the draws", f"{dob}: worst vertex",
+                 "value", "median of the draws", "margin ±", "more robust at the worst vertex",
+                 "median verdict (draws)", "agree"]  # fmt: skip
+        fbody = []
+        for r in rows:
+            unit = str(r["unit"])
+            du = H.display_unit(unit)
+            w_text, w_cls = _WHO[str(r["worst_verdict"])]
+            m_text, m_cls = _WHO[str(r["median_verdict"])]
+            agree = str(r["agree"])
+            fbody.append([f"{r['metric']} [{du}]" if du else str(r["metric"]), str(r["axis"]),
+                          H.Cell(f"<code>{e(r['vertex_ric'])}</code>", "text"),
+                          H.display_value(r["worst_ric"], unit), H.display_value(r["median_ric"], unit),
+                          H.Cell(f"<code>{e(r['vertex_dob'])}</code>", "text"),
+                          H.display_value(r["worst_dob"], unit), H.display_value(r["median_dob"], unit),
+                          H.display_value(r["margin"], unit), H.Cell(e(w_text), f"text {w_cls}"),
+                          H.Cell(e(m_text), f"text {m_cls}"),
+                          H.Cell(e(agree), "text " + _AGREE_CLASS.get(agree, "inconclusive"))])  # fmt: skip
+        blocks.append(H.table(fhead, fbody))
+        blocks.append("<ul>" + "".join(f"<li>{e(r['sentence'])}</li>" for r in rows) + "</ul>")
+        blocks.append(
+            "<p class='note'>Worst vertex: the worst value over the vertices (the largest; the smallest time in "
+            "band; a vertex whose run did not finish is the worst of all, ∞), compared with the margin of the "
+            "comparisons (a share of the DOB-SMC's worst value, plus one encoder count for max |e|): RIC-ISMC or "
+            "DOB-SMC when one is better by more than the margin, else tie. Median verdict: the paired comparison "
+            "over the random draws, as the comparative claims. fair_verdicts.csv holds every row.</p>"
+        )
+        blocks.append("<h4>Vertex map</h4>")
+        for c, vm in maps.items():
+            failing = [i for i, ok in enumerate(vm.passed) if not ok]
+            stem = _vertex_files(sec.sim, c)
+            links = f"<a href='{e(stem)}.html'>{e(stem)}.html</a>, <a href='{e(stem)}.csv'>.csv</a>"
+            blocks.append(
+                f"<p><b>{e(c)}</b>: {len(failing)} of {vm.n_rows} vertices fail a judged target ({links}).</p>"
+            )
+            if failing:
+                grid = grid_html(vm, failing)
+                blocks.append(grid if len(failing) <= 16 else H.details(f"{c}: the {len(failing)} failing vertices",
+                                                                         grid))  # fmt: skip
+            blocks.append(H.details(f"{c}: the full vertex map ({vm.n_rows} vertices)", grid_html(vm)))
     return blocks
 
 
@@ -528,16 +720,19 @@ def build_report(
     root = _plan_root(source)
     results, paths = _read_study(plan, root, files)  # every input checked before anything is written
     tables = {(e.scenario, e.controller): load_ensemble(root / e.table, e.scenario, e.controller, plan.seeds)
-              for e in plan.ensembles}  # fmt: skip
+              for e in plan.ensembles if not is_vertex_entry(e)}  # fmt: skip
+    vertices = {(e.scenario, e.controller): load_vertex_ensemble(root / e.table, e.scenario, e.controller)
+                for e in plan.ensembles if is_vertex_entry(e)}  # fmt: skip
     loops = _read_loops(root / plan.loops) if plan.loops else None
     baselines = read_baselines(root)  # None for a study without the literature baselines
     map_json = (root / plan.map_dir / "paper_map.json") if plan.map_dir else None
     bands = {(e.scenario, e.controller): error_bands(tables[(e.scenario, e.controller)], root / e.logs)
-             for e in plan.ensembles}  # fmt: skip
+             for e in plan.ensembles if not is_vertex_entry(e)}  # fmt: skip
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     where = _rel(root, out)
-    note(f"report from {len(files)} logs and {len(tables)} ensembles in {where} ({PLAN_FILE})")
+    note(f"report from {len(files)} logs, {len(tables)} ensembles and {len(vertices)} vertex ensembles in {where} "
+         f"({PLAN_FILE})")  # fmt: skip
     rows: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     for key, r in results.items():
@@ -551,7 +746,8 @@ def build_report(
                                           *STEP_KEYS))  # fmt: skip
     note(f"metrics written: {metrics_csv.name} ({len(rows)} rows), steps.csv ({len(steps)} rows)")
     try:
-        claims = evaluate_claims(tables, plan.sections, plan.margin_rel)
+        claims = evaluate_claims(tables, plan.sections, plan.margin_rel, vertices=vertices)
+        fair = [r for sec in plan.sections for r in fair_rows(vertices, tables, sec, plan.margin_rel)]
     except ValueError as exc:
         raise LogError(f"{root / PLAN_FILE}: {exc}") from None
     claims_csv = _write_csv(out / "claims.csv", [{k: c[k] for k in CLAIM_COLUMNS} for c in claims], CLAIM_COLUMNS)
@@ -562,6 +758,10 @@ def build_report(
     loop_rows = _loop_rows(loops)
     if loops is not None:
         _write_csv(out / "loops.csv", loop_rows)
+    vmaps = _write_vertex_maps(vertices, out)
+    if vertices:
+        _write_csv(out / "fair_verdicts.csv", [{k: r[k] for k in FAIR_COLUMNS} for r in fair], FAIR_COLUMNS)
+        note(f"vertex maps written: {len(vmaps)}, fair_verdicts.csv ({len(fair)} rows)")
     figs: list[dict[str, Any]] = []
     for i, sec in enumerate(plan.sections):
         prefix = "" if i == 0 else f"{sec.name}_"
@@ -580,13 +780,27 @@ def build_report(
     if baselines:
         note(f"baselines written: {', '.join(csv_name(b.section) for b in baselines)}")
     blocks = _study_page(plan, out, rows, steps, claims, figs, runs, ens_rows, loop_rows, map_info, scenarios, where,
-                         tables, extra)  # fmt: skip
+                         tables, extra, vmaps, fair)  # fmt: skip
     meta = {"version": __version__, "created": time.strftime("%Y-%m-%d %H:%M:%S")}
     report = H.write_page(out / "report.html", plan.title, blocks, meta)
     note(f"report written: {report.name}")
     notify("report written")
     return ReportOutput(out, plan, files, detail, rows, claims, figs, runs, metrics_csv, claims_csv, report, zoom,
-                        tables, baselines or [])  # fmt: skip
+                        tables, baselines or [], vertices, fair)  # fmt: skip
+
+
+def _write_vertex_maps(vertices: Mapping[tuple[str, str], Any], out: Path) -> dict[tuple[str, str], Any]:
+    """The vertex map of every vertex ensemble (its profile's targets), written as ``vertices_{scenario}__
+    {controller}.csv`` and ``.html`` next to the report; (scenario, controller) -> VertexMap."""
+    from .vertices import csv_text, map_rows, render_html, vertex_map
+
+    vmaps = {}
+    for (s, c), ens in vertices.items():
+        vm = vmaps[(s, c)] = vertex_map(ens)
+        stem = _vertex_files(s, c)
+        (out / f"{stem}.csv").write_text(csv_text(map_rows(vm)), encoding="utf-8")
+        (out / f"{stem}.html").write_text(render_html(vm), encoding="utf-8")
+    return vmaps
 
 
 def _plan_root(source: Any) -> Path:

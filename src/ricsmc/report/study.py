@@ -11,6 +11,9 @@ report needs (layout in :mod:`ricsmc.report.inputs`)::
     out_dir/logs/ensembles/{scenario}__{controller}.parquet  seeded ensemble (random uncertainty), one row per
                                                              run and axis; the same seeds for every controller
     out_dir/logs/ensembles/{scenario}__{controller}/         the ensemble's runs' logs at band_hz (bands)
+    out_dir/logs/vertices/{scenario}__{controller}.parquet   vertex ensemble of a section's sim scenario: every
+                                                             vertex of the uncertainty box once, at the
+                                                             scenario's seed, for each law of the compared pair
     out_dir/logs/loops.json                                  loop margins and Bode data (loop_analysis)
     out_dir/map/                                             the map (ricsmc.analysis.paper_map.map_section)
 
@@ -44,13 +47,13 @@ from ..scenario import Scenario, load_scenario
 from ..sim.ensemble import simulate_many
 from ..sim.result import SimResult
 from ..sim.simulator import simulate
-from .build import build_report
+from .build import VERTEX_DIR, build_report, is_vertex_entry
 from .inputs import PLAN_FILE, EnsembleEntry, LogError, RunEntry, Section, StudyPlan
 
 __all__ = [
     "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "ce150_section", "trms_section",
     "PAPER_CONFIGS", "PAPER_TITLE", "DEFAULT_SEEDS", "BASELINE_SEEDS", "SEED_BASE", "ZOOM", "study_seeds",
-    "LOOPS_FORMAT",
+    "LOOPS_FORMAT", "vertex_pair",
 ]  # fmt: skip
 
 #: configuration name -> (RIC-ISMC controller, DOB-SMC controller) on the CE 150
@@ -124,6 +127,13 @@ def trms_section(scenario: str = "trms-paper-sim") -> Section:
     )
 
 
+def vertex_pair(sec: Section) -> tuple[str, tuple[str, str]]:
+    """The configuration whose two laws get a vertex ensemble: "tuned" when the section has it, else its last
+    configuration (the TRMS section has only one)."""
+    cfg = "tuned" if "tuned" in sec.configs else list(sec.configs)[-1]
+    return cfg, (str(sec.configs[cfg][0]), str(sec.configs[cfg][1]))
+
+
 def paper_sections(trms: bool = True) -> tuple[Section, ...]:
     """The study's sections: the CE 150 and (with ``trms``) the TRMS."""
     return (ce150_section(), trms_section()) if trms else (ce150_section(),)
@@ -149,6 +159,7 @@ class StudyRuns:
     results: dict[tuple[str, str], SimResult] = field(default_factory=dict, repr=False)  # detailed, as simulated
     ensembles: dict[tuple[str, str], Path] = field(default_factory=dict)
     wall_time: float = 0.0
+    vertices: dict[tuple[str, str], Path] = field(default_factory=dict)  # (scenario, controller) -> vertex table
 
 
 @dataclass
@@ -259,7 +270,12 @@ def _plan(
     log_every: int,
     map_quick: bool | None,
     loops: bool,
+    vertices: Mapping[str, Scenario] | None = None,
+    strict: bool = True,
 ) -> StudyPlan:
+    """The plan; with ``vertices`` (resolved name -> scenario) one vertex ensemble per section's sim scenario and
+    law of its :func:`vertex_pair` (the table under ``vertices/``, no run logs). A sim scenario without a box
+    (level 0 or a profile without vertex parameters) is refused when ``strict``, else gets none."""
     from .. import __version__
 
     runs: list[RunEntry] = []
@@ -272,6 +288,19 @@ def _plan(
             runs += [RunEntry(b, c, f"zoom/{b}__{c}__zoom.parquet", "zoom") for c in sec.controllers]
         for s in sec.ensembles:
             ens += [EnsembleEntry(s, c, f"ensembles/{s}__{c}.parquet", f"ensembles/{s}__{c}") for c in sec.controllers]
+    if vertices is not None:
+        for sec in sections:
+            sc = vertices[sec.sim]
+            if not (sc.uncertainty.level > 0 and sc.profile.vertex_parameters):
+                if not strict:
+                    continue
+                raise ConfigError(f"vertices: scenario {sec.sim!r} of section {sec.name} has no uncertainty box "
+                                  f"(uncertainty.level {sc.uncertainty.level:g}, vertex parameters "
+                                  f"{list(sc.profile.vertex_parameters)}); pass vertices=False")  # fmt: skip
+            for c in vertex_pair(sec)[1]:
+                e = EnsembleEntry(sec.sim, c, f"{VERTEX_DIR}/{sec.sim}__{c}.parquet", "")
+                if e not in ens:
+                    ens.append(e)
     has_ce150 = any(sec.profile == "ce150" for sec in sections)
     return StudyPlan(
         title=title, sections=sections, runs=tuple(runs), ensembles=tuple(ens), seeds=seeds,
@@ -431,6 +460,7 @@ def run_study(
     title: str = PAPER_TITLE,
     plant: Mapping[str, Any] | None = None,
     baseline_seeds: int | None = None,
+    vertices: bool | None = None,
 ) -> StudyRuns:
     """The run phase: detailed runs, zoom logs, seeded ensembles, loops and the map, then nothing else.
 
@@ -438,8 +468,8 @@ def run_study(
     ----------
     out_dir : study folder (created); files go to ``out_dir/logs`` and ``out_dir/map``.
     progress : called with one line per event; the first word names it: "start", "ok", "degraded",
-        "diverged" (a detailed or zoom run), "runs K ..." (K more ensemble runs done), "ensemble", "loops",
-        "map", "reused".
+        "diverged" (a detailed or zoom run), "runs K ..." (K more ensemble runs done), "ensemble", "vertices" (a
+        vertex ensemble's progress and end), "loops", "map", "reused".
     seeds : number of seeded runs per ensemble (seeds :func:`study_seeds`), the same for every controller.
     workers : processes of the ensembles (default: every core this process may use).
     log_every : decimation of the detailed logs (metrics use every period).
@@ -455,6 +485,11 @@ def run_study(
     baseline_seeds : seeds of the literature baselines (:mod:`ricsmc.report.literature`: every controller of the
         profile ranked on each section's sim scenario, seeds the first ones of :func:`study_seeds`); 0: none;
         default ``BASELINE_SEEDS`` for the default sections, none for sections given.
+    vertices : run, for each section's sim scenario and each law of its :func:`vertex_pair`, every vertex of the
+        uncertainty box once (``simulate_many(..., design="vertices")``, the profile's vertex parameters, the
+        scenario's level, one noise seed: the scenario's seed; durations scaled as the rest); the report's
+        "Robustness over the uncertainty box" and the vertex claims come from them. Default: on for the
+        default sections (a sim scenario without a box is then left out), off for sections given.
     """
     t_start = time.perf_counter()
     out = Path(out_dir)
@@ -467,18 +502,23 @@ def run_study(
         if isinstance(n_base, bool) or not isinstance(n_base, (int, np.integer)) or n_base < 0:
             raise ConfigError(f"baseline_seeds must be an integer >= 0 (0: no literature baselines), got {n_base!r}")
         base_seeds = study_seeds(n_base) if n_base else ()
+        given_sections = sections
         if sections is None:  # an identified plant replaces the plant of its own profile's sections only
             prof = None if plant is None else plant.get("profile", "ce150")
             sections = [sec for sec in paper_sections() if prof is None or sec.profile == prof]
+        with_vertices = (given_sections is None) if vertices is None else bool(vertices)
         resolved, scenarios = _resolve(sections, duration_scale, plant)
-        plan = _plan(resolved, title, seed_list, duration_scale, log_every, map_quick, loops)
+        plan = _plan(resolved, title, seed_list, duration_scale, log_every, map_quick, loops,
+                     scenarios if with_vertices else None, strict=vertices is not None)  # fmt: skip
         if plant is not None:
             plan = dataclasses.replace(plan, plant=dict(plant))
         if not (isinstance(log_every, int) and log_every >= 1):
             raise ConfigError(f"log_every must be an integer >= 1, got {log_every!r}")
+        n_vx = sum(is_vertex_entry(e) for e in plan.ensembles)
         log(
-            f"study started: ricsmc {plan.version}, {len(plan.runs)} logged runs, {len(plan.ensembles)} ensembles "
-            f"of {len(seed_list)} seeds, duration_scale {duration_scale:g}, workers {workers or 'all cores'}"
+            f"study started: ricsmc {plan.version}, {len(plan.runs)} logged runs, {len(plan.ensembles) - n_vx} "
+            f"ensembles of {len(seed_list)} seeds, {n_vx} vertex ensembles, duration_scale {duration_scale:g}, "
+            f"workers {workers or 'all cores'}"
         )
         resume = _prepare_folder(out, plan, force, log)
     except ConfigError as exc:
@@ -539,6 +579,8 @@ def run_study(
                      "status": r.status, "message": r.message, "log": rel})  # fmt: skip
     ensembles: dict[tuple[str, str], Path] = {}
     for e in plan.ensembles:
+        if is_vertex_entry(e):
+            continue
         table = log_dir / e.table
         what = f"{e.scenario} / {e.controller}"
         if resume and table.is_file():
@@ -570,6 +612,11 @@ def run_study(
         event(f"ensemble {what}: {ens.n_runs} runs in {ens.wall_time:.1f} s ({ens.backend}), "
               f"{len(fails)} did not finish, {100 * ens.degraded_rate:.0f} % degraded; "
               f"{table.relative_to(out).as_posix()}")  # fmt: skip
+    vertex_tables: dict[tuple[str, str], Path] = {}
+    for e in plan.ensembles:
+        if is_vertex_entry(e):
+            vertex_tables[(e.scenario, e.controller)] = _vertex_ensemble(e, log_dir, scenarios[e.scenario], workers,
+                                                                         resume, log, notify, event)  # fmt: skip
     if base_seeds:
         from .literature import run_baselines
 
@@ -594,7 +641,41 @@ def run_study(
         event(f"map written: {len(section['figures'])} figures in {folder.name}/ in {time.perf_counter() - t0:.1f} s")
     wall = time.perf_counter() - t_start
     log(f"run phase finished in {wall:.1f} s")
-    return StudyRuns(out, plan, plan_file, logs, runs, out / "run.log", results, ensembles, wall)
+    return StudyRuns(out, plan, plan_file, logs, runs, out / "run.log", results, ensembles, wall, vertex_tables)
+
+
+def _vertex_ensemble(
+    e: EnsembleEntry, log_dir: Path, sc: Scenario, workers: int | None, resume: bool, log: Callable[[str], None],
+    notify: Callable[[str], Any], event: Callable[[str], None],
+) -> Path:  # fmt: skip
+    """Run (or, resuming, reuse) the vertex ensemble of plan entry ``e``: every vertex of the box once, at the
+    scenario's seed; the table written to ``log_dir / e.table``."""
+    table = log_dir / e.table
+    what = f"{e.scenario} / {e.controller}"
+    out = log_dir.parent
+    if resume and table.is_file():
+        event(f"reused vertices {what}: {table.relative_to(out).as_posix()}")
+        return table
+
+    def on_chunk(n_done: int, total: int) -> None:
+        notify(f"vertices {what}: {n_done}/{total} runs")
+
+    log(f"start vertices {what}: every vertex of the ±{100 * sc.uncertainty.level:g} % box over "
+        f"{', '.join(sc.profile.vertex_parameters)}, noise seed {sc.seed}")  # fmt: skip
+    try:
+        ens = simulate_many(sc, e.controller, seeds=[sc.seed], workers=workers, uncertainty="scenario",
+                            design="vertices", progress=on_chunk)  # fmt: skip
+    except KeyboardInterrupt:
+        log(f"interrupted vertices {what} (its runs are redone on resume)")
+        raise
+    ens.to_parquet(table)
+    from .vertices import vertex_map
+
+    vmap = vertex_map(ens)
+    event(f"vertices {what}: {ens.n_runs} runs in {ens.wall_time:.1f} s ({ens.backend}), {len(ens.failures())} did "
+          f"not finish, {vmap.n_rows - vmap.n_failing} of {vmap.n_rows} vertices meet every judged target; "
+          f"{table.relative_to(out).as_posix()}")  # fmt: skip
+    return table
 
 
 def run_paper_study(

@@ -18,6 +18,14 @@ as +inf, worse than any finite value: the pair's difference is +inf or -inf, or 
 pair stays in the median and the bootstrap (the margin uses the finite values of B). A median or an interval
 end may then be infinite; the bootstrap quantiles are then taken without interpolation (inverted CDF), so an
 end is a resampled median, never a blend of an infinite and a finite one.
+
+A claim judged at the *worst case* of a design (the vertices of the uncertainty box) compares one number per
+controller, the worst value over the design's rows (:func:`compare_worst`): the largest value, or the
+smallest where a higher value is better; a non-finite value (a row whose run did not finish, a NaN metric) is
+the worst of all. With the margin ``margin_rel * |worst_B| + margin_abs`` (0 when B's worst is not finite):
+``yes`` when A's worst is better than B's by more than the margin, ``no`` when worse by more, else ``tie``
+(two non-finite worsts tie). There is no interval: the design is fixed and every row ran, so the worst value
+is not a sample statistic (it is only as good as the noise seeds each row ran with).
 """
 
 from __future__ import annotations
@@ -28,7 +36,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["Comparison", "compare_paired", "fraction_true", "median_interval", "VERDICTS"]
+__all__ = ["Comparison", "WorstComparison", "compare_paired", "compare_worst", "fraction_true", "median_interval",
+           "VERDICTS"]  # fmt: skip
 
 VERDICTS = ("yes", "no", "tie", "inconclusive")
 
@@ -180,6 +189,74 @@ def _compare_worst(
     verdict = _verdict(lo, hi, margin)
     return Comparison(int(d.size), bad, back(float(np.median(a2))), back(float(np.median(b2))), med, lo, hi, margin,
                       level, verdict)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class WorstComparison:
+    """The outcome of :func:`compare_worst`: the worst value of each side (in the metric's own orientation,
+    non-finite kept), the row it sits on, the absolute margin and the verdict (``yes``: A's worst is better)."""
+
+    n_a: int  # rows of A
+    n_b: int
+    worst_a: float
+    worst_b: float
+    row_a: int  # index of A's worst row (-1 without rows); ties: the lowest index
+    row_b: int
+    margin: float
+    lower_is_better: bool
+    verdict: str  # yes, no or tie
+
+    def as_dict(self) -> dict[str, float | int | str | bool]:
+        return asdict(self)
+
+
+def _worst(values: np.ndarray, lower_is_better: bool) -> tuple[float, int, float]:
+    """(worst value, its index, its badness): badness = value (or -value), +inf for a non-finite value."""
+    if values.size == 0:
+        return math.nan, -1, math.inf
+    bad = np.where(np.isfinite(values), values if lower_is_better else -values, np.inf)
+    i = int(np.argmax(bad))  # the first of equal maxima: the lowest index
+    return float(values[i]), i, float(bad[i])
+
+
+def compare_worst(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    *,
+    lower_is_better: bool = True,
+    margin_rel: float = 0.05,
+    margin_abs: float = 0.0,
+) -> WorstComparison:
+    """Worst-case comparison "A's worst row is better than B's" of a metric over the rows of a design (see
+    the module docstring).
+
+    Parameters
+    ----------
+    a, b : the metric per design row (e.g. per vertex, each the worst over its noise seeds) for controllers A
+        and B; NaN or +-inf marks a row without a usable value (a run that did not finish), the worst of all.
+        The two need not have the same rows: each side's worst is taken over its own.
+    lower_is_better : True for errors, stop time, chattering; False for e.g. the in-band fraction.
+    margin_rel : margin as a fraction of |worst of B|, >= 0.
+    margin_abs : an absolute margin added to it (same unit as the metric), >= 0.
+    """
+    a = np.asarray(a, dtype=np.float64).ravel()
+    b = np.asarray(b, dtype=np.float64).ravel()
+    if a.size == 0 or b.size == 0:
+        raise ValueError(f"a and b must hold at least one row each, got {a.size} and {b.size}")
+    if not (margin_rel >= 0.0 and margin_abs >= 0.0):
+        raise ValueError(f"margin_rel and margin_abs must be >= 0, got {margin_rel}, {margin_abs}")
+    wa, ia, ba = _worst(a, lower_is_better)
+    wb, ib, bb = _worst(b, lower_is_better)
+    margin = (margin_rel * abs(wb) if math.isfinite(bb) else 0.0) + margin_abs
+    if math.isinf(ba) and math.isinf(bb):
+        verdict = "tie"
+    elif ba < bb - margin:
+        verdict = "yes"
+    elif ba > bb + margin:
+        verdict = "no"
+    else:
+        verdict = "tie"
+    return WorstComparison(int(a.size), int(b.size), wa, wb, ia, ib, float(margin), bool(lower_is_better), verdict)
 
 
 def fraction_true(flags: Sequence[bool] | np.ndarray) -> tuple[float, float, float]:

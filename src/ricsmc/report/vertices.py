@@ -32,7 +32,7 @@ from ..sim.ensemble import EnsembleResult
 
 __all__ = ["RobustTargets", "Target", "TargetResult", "VertexMap", "targets_for", "vertex_table", "vertex_map",
            "map_rows", "csv_text", "render_markdown", "render_html", "row_label", "reproduce_args", "summary_rows",
-           "RULE", "TABLE_METRICS", "CE150_PROFILE"]  # fmt: skip
+           "RULE", "TABLE_METRICS", "CE150_PROFILE", "grid_html", "design_line"]  # fmt: skip
 
 CE150_PROFILE = "ce150"
 AXES = ("psi", "phi")
@@ -260,6 +260,7 @@ def vertex_table(res: EnsembleResult) -> list[dict[str, Any]]:
     out = []
     for r in range(n_rows):
         idx = np.flatnonzero(rows_of_run == r)
+        coords: dict[str, Any]
         if signs is not None:
             values = [float(s) for s in signs[r]]
             coords = {f"sign_{p}": int(s) for p, s in zip(params, values, strict=True)}
@@ -371,6 +372,11 @@ def _value(v: float) -> str:
     return f"{v:.4g}"
 
 
+def design_line(vmap: VertexMap) -> str:
+    """One sentence on the design: its rows, the box, the noise seeds, the label and how many rows pass."""
+    return _design_line(vmap)
+
+
 def _design_line(vmap: VertexMap) -> str:
     what = {"vertices": f"all {vmap.n_rows} vertices", "lhs": f"{vmap.n_rows} Latin-hypercube draws",
             "random": f"{vmap.n_rows} uniform draws"}.get(vmap.design, f"{vmap.n_rows} rows")  # fmt: skip
@@ -430,6 +436,23 @@ def render_markdown(vmap: VertexMap) -> str:
     return "\n".join(md) + "\n"
 
 
+def grid_html(vmap: VertexMap, rows: Sequence[int] | None = None) -> str:
+    """The map's grid as an HTML table (a row per design row, a column per target, coloured cells, the status);
+    only the design rows ``rows`` when given (e.g. the failing ones)."""
+    from .html import Cell, table
+
+    e = html.escape
+    body = []
+    for i in range(vmap.n_rows) if rows is None else rows:
+        r = vmap.rows[i]
+        cells = [Cell(e(str(r["row"]))), Cell(f"<code>{e(str(r['label']))}</code>", "text")]
+        cells += [Cell(e(text), cls) for text, cls in (_cell(tr, i) for tr in vmap.results)]
+        st = str(r["status"])
+        cells.append(Cell(e(st), "text " + ("yes" if st == "ok" else "partly" if st == "degraded" else "no")))
+        body.append(cells)
+    return table(["row", vmap.label_head, *(tr.target.title for tr in vmap.results), "status"], body)
+
+
 def render_html(vmap: VertexMap) -> str:
     """The map as a self-contained HTML page, the content of :func:`render_markdown`, the cells coloured
     (green pass, red fail, grey not judged)."""
@@ -439,14 +462,7 @@ def render_html(vmap: VertexMap) -> str:
     summary = table(["target", "failing rows", "worst row", vmap.label_head, "value"],
                     [[Cell(e(t), "text"), Cell(e(f), "text"), Cell(e(w)), Cell(f"<code>{e(lab)}</code>", "text"),
                       Cell(e(v))] for t, f, w, lab, v in summary_rows(vmap)])  # fmt: skip
-    body = []
-    for i, r in enumerate(vmap.rows):
-        cells = [Cell(e(str(r["row"]))), Cell(f"<code>{e(str(r['label']))}</code>", "text")]
-        cells += [Cell(e(text), cls) for text, cls in (_cell(tr, i) for tr in vmap.results)]
-        st = str(r["status"])
-        cells.append(Cell(e(st), "text " + ("yes" if st == "ok" else "partly" if st == "degraded" else "no")))
-        body.append(cells)
-    grid = table(["row", vmap.label_head, *(tr.target.title for tr in vmap.results), "status"], body)
+    grid = grid_html(vmap)
     title = f"Vertex map: {vmap.scenario} / {vmap.controller}"
     return "\n".join([
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
