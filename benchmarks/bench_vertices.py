@@ -38,7 +38,8 @@ def issue14_scenario(duration: float) -> ricsmc.Scenario:
     """paper-sim with the setup of issue 14 (the scenario's own uncertainty table is replaced per vertex)."""
     w = 1.0 / 1.5
     return load_scenario("paper-sim", {"duration": duration, "seed": 1, "sensor": {"noise_std_deg": 0.05},
-                                       "reference": {"psi": {"smoothing": w}, "phi": {"smoothing": w}},
+                                       "reference": {"psi": {"smoothing": w, "max_rate_deg_s": 0.0},
+                                                     "phi": {"smoothing": w, "max_rate_deg_s": 0.0}},
                                        "uncertainty": {"level": 0.3}})  # fmt: skip
 
 

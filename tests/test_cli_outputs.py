@@ -33,9 +33,9 @@ def test_scenario_names_cannot_leave_out(tmp_path, name):
         assert "\0" not in safe_name(name) and "/" not in safe_name(name)
         return
     assert res.exit_code == 0, res.output
-    assert _files(tmp_path) == [f"a/b/{safe_name(name)}__ric-ismc-retuned.parquet"]
+    assert _files(tmp_path) == [f"a/b/{safe_name(name)}__ric-ismc-tuned.parquet"]
     assert len(safe_name(name).encode()) <= MAX_NAME_BYTES and ".." not in safe_name(name)
-    _, meta = read_log(out / f"{safe_name(name)}__ric-ismc-retuned.parquet")
+    _, meta = read_log(out / f"{safe_name(name)}__ric-ismc-tuned.parquet")
     assert meta["scenario"]["name"] == name  # the name itself is kept in the log
 
 
@@ -95,7 +95,7 @@ def test_out_on_a_file_system_that_refuses_writes(tmp_path):
 
 def test_existing_log_is_not_overwritten_without_force(tmp_path):
     assert _run("--out", str(tmp_path)).exit_code == 0
-    log = tmp_path / "nominal__ric-ismc-retuned.parquet"
+    log = tmp_path / "nominal__ric-ismc-tuned.parquet"
     before = log.stat().st_mtime_ns
     res = _run("--out", str(tmp_path))
     assert res.exit_code == 2 and "exists; use --force" in res.output

@@ -67,8 +67,9 @@ def test_default_controllers_are_those_made_for_the_profile():
     eight = {"pid", "dob", "fuzzy", "lqg", "plq", "mpc", "dob-smc", "ric-ismc"}
     sc = load_scenario("paper-sim")
     ce = default_controllers(sc)
-    assert set(ce) == {"ric-ismc", "ric-ismc-retuned", "ric-ismc-aware", "ric-ismc-tuned", "dob-smc",
-                       "dob-smc-retuned", "dob-smc-tuned", "pid", "dob", "fuzzy", "lqg", "plq", "mpc"}  # fmt: skip
+    assert set(ce) == {"ric-ismc", "ric-ismc-retuned", "ric-ismc-aware", "ric-ismc-tuned", "ric-ismc-tuned-median",
+                       "dob-smc", "dob-smc-retuned", "dob-smc-tuned", "dob-smc-tuned-median", "pid", "dob", "fuzzy",
+                       "lqg", "plq", "mpc"}  # fmt: skip
     assert "open-loop" not in ce
     assert {sc.controller_config(n).kind.removesuffix("-aware") for n in ce} == eight
     tsc = load_scenario("trms-paper-sim")

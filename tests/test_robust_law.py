@@ -231,7 +231,7 @@ def test_observer_error_dynamics_have_the_designed_poles_of_each_order(order):
     """Oracle: pole placement. The characteristic polynomial of (I - L C) Ad equals (z - exp(-omega_o Ts))^n,
     n = 3 (q, q', d) or 4 (q, q', d, d'); compared by coefficients (a repeated root is ill-conditioned)."""
     w = 6.0
-    P, _ = _design(observer_order=order, observer_bandwidth=(w, w))
+    P, _ = _design(observer_order=(order, order), observer_bandwidth=(w, w))
     for i in range(2):
         ad, _ = aw._observer_model(NOM.inertia[i], TS, order)
         gain = np.r_[P[i, aw.LG : aw.LG + 3], P[i, aw.LG4]][:order]

@@ -53,16 +53,16 @@ def test_sigint_stops_safely_with_exit_130(tmp_path):
     args = ["nominal", "--backend", "twin", "--duration", "60", "--out", str(tmp_path), "--set", "Ts=0.005",
             "--set", "realtime.safe_ramp_s=0.1", "--set", "realtime.watchdog_periods=40"]  # fmt: skip
     proc = _rt(args)
-    _wait_for(tmp_path / "nominal__ric-ismc-retuned.partial.arrows", proc)
+    _wait_for(tmp_path / "nominal__ric-ismc-tuned.partial.arrows", proc)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, (out, err)
     assert "safe stop: SIGINT received; outputs at 0 V; log written to" in " ".join(err.split())
-    cols, meta = read_log(tmp_path / "nominal__ric-ismc-retuned.parquet")
+    cols, meta = read_log(tmp_path / "nominal__ric-ismc-tuned.parquet")
     assert meta["status"] == "interrupted" and meta["realtime"]["stop_kind"] == "signal"
     mode = cols["rt_mode"]
     assert (mode[-20:] == 2).all() and cols["u1"][-1] == 0.0 and cols["u2"][-1] == 0.0
-    assert not (tmp_path / "nominal__ric-ismc-retuned.partial.arrows").exists()
+    assert not (tmp_path / "nominal__ric-ismc-tuned.partial.arrows").exists()
 
 
 @pytest.mark.parametrize("how", ["SIGTERM", "kill -9"])
@@ -74,7 +74,7 @@ def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
             "--set", "realtime.watchdog_periods=40",  # 200 ms: host stalls of this VM are not under test here
             "--set", f"realtime.mf624.sysfs_root='{sysfs}'"]  # fmt: skip
     proc = _rt(args)
-    partial = tmp_path / "nominal__ric-ismc-retuned.partial.arrows"
+    partial = tmp_path / "nominal__ric-ismc-tuned.partial.arrows"
     try:
         _wait_for(partial, proc)
         time.sleep(0.3)
@@ -87,7 +87,7 @@ def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
     assert any(code != R.DAC_ZERO for _t, _ch, code in h["history"])  # the outputs were driven before
     if how == "SIGTERM":
         assert proc.returncode == 143 and "safe stop: SIGTERM received" in " ".join(err.split())
-        _cols, meta = read_log(tmp_path / "nominal__ric-ismc-retuned.parquet")
+        _cols, meta = read_log(tmp_path / "nominal__ric-ismc-tuned.parquet")
         assert meta["realtime"]["stop_kind"] == "signal"
     else:  # the stream survives: readable, marked incomplete, at most about a flush interval short
         assert proc.returncode == -signal.SIGKILL

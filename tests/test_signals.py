@@ -23,7 +23,7 @@ from ricsmc.io.stream import read_stream
 
 # 20000 s simulated with 20 substeps: minutes of work, far longer than the tests wait; 100 rows per 10 s chunk
 LONG = ["run", "nominal", "--set", "duration=20000", "--set", "substeps=20", "--log-every", "100"]
-STREAM = "nominal__ric-ismc-retuned.partial.arrows"
+STREAM = "nominal__ric-ismc-tuned.partial.arrows"
 
 
 def _start(out: Path) -> subprocess.Popen:
@@ -69,7 +69,7 @@ def test_sigint_stops_the_run_writes_the_partial_log_and_exits_130(tmp_path):
     assert "interrupted: interrupted by the user at t = " in err and "partial log written to" in err
     assert "Traceback" not in err
     assert not (tmp_path / STREAM).exists()
-    cols, meta = read_log(tmp_path / "nominal__ric-ismc-retuned.parquet")
+    cols, meta = read_log(tmp_path / "nominal__ric-ismc-tuned.parquet")
     assert meta["status"] == "interrupted" and meta["incomplete"] is False
     assert cols["t"].size >= streamed and cols["t"].size % 100 == 0
 

@@ -23,7 +23,7 @@ from ricsmc.sim.simulator import execute, prepare
 @pytest.fixture(scope="module")
 def paper_sim():
     sc = load_scenario("paper-sim")
-    return sc, {c: simulate(sc, c, log_every=50) for c in ("ric-ismc", "ric-ismc-retuned")}
+    return sc, {c: simulate(sc, c, log_every=50) for c in ("ric-ismc", "ric-ismc-tuned")}
 
 
 def test_paper_literal_run_is_degraded_and_says_it_limit_cycles(paper_sim, tmp_path):
@@ -45,13 +45,14 @@ def test_paper_literal_run_is_degraded_and_says_it_limit_cycles(paper_sim, tmp_p
     assert {m["status"] for m in meta["metrics"]} == {"degraded"}
 
 
-def test_retuned_run_is_ok_and_is_the_default(paper_sim):
-    """The shipped scenarios default to the retuned law, which passes every documented threshold."""
+def test_the_default_is_the_vertex_tuned_law_and_its_run_is_ok(paper_sim):
+    """The shipped scenarios default to ric-ismc-tuned (issue 14), which passes every documented threshold on
+    paper-sim."""
     sc, runs = paper_sim
-    assert sc.controller == "ric-ismc-retuned"
+    assert sc.controller == "ric-ismc-tuned"
     for name in ("nominal", "paper-ballast"):
-        assert load_scenario(name).controller == "ric-ismc-retuned"
-    r = runs["ric-ismc-retuned"]
+        assert load_scenario(name).controller == "ric-ismc-tuned"
+    r = runs["ric-ismc-tuned"]
     assert r.status == "ok" and r.status_reasons == [] and r.message == ""
 
 
@@ -64,7 +65,7 @@ def test_thresholds_are_configuration(paper_sim):
 
     assert reasons(runs["ric-ismc"], loose.status, runs["ric-ismc"].law_state) == []
     strict = load_scenario("paper-sim", {"status": {"max_ss_error_deg": 0.0}})
-    why = reasons(runs["ric-ismc-retuned"], strict.status)
+    why = reasons(runs["ric-ismc-tuned"], strict.status)
     assert any("psi: does not settle" in w for w in why)
 
 

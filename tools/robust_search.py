@@ -120,7 +120,8 @@ class Search:
 def evaluate(cfg: dict, workers: int = 2) -> tuple[float, list[float]]:
     """(J, the worst ratio of each target over the tuning vertices) of one configuration."""
     o = {"duration": 180.0, "seed": TUNE_SEED, "sensor": {"noise_std_deg": 0.05},
-         "reference": {"psi": {"smoothing": 1 / 1.5}, "phi": {"smoothing": 1 / 1.5}},
+         "reference": {"psi": {"smoothing": 1 / 1.5, "max_rate_deg_s": 0.0},
+                       "phi": {"smoothing": 1 / 1.5, "max_rate_deg_s": 0.0}},
          "controllers": {"cand": cfg}, "uncertainty": {"level": 0.3}}  # fmt: skip
     sc = load_scenario("paper-sim", o)
     designs.design_deltas = _tuning_deltas  # simulate_many imports it from the module at call time
@@ -152,6 +153,7 @@ def main() -> None:
     ap.add_argument("preset", help="controller preset of controllers.toml to start from")
     ap.add_argument("--start", type=Path, help="JSON of keys overriding the preset at the start")
     ap.add_argument("--budget", type=int, default=200)
+    ap.add_argument("--sigma", type=float, default=0.15, help="initial CMA-ES step in the unit cube")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     presets = tomllib.loads((resources.files("ricsmc") / "scenarios/controllers.toml").read_text())
@@ -162,7 +164,7 @@ def main() -> None:
     c0 = s.config(s.z0())
     best = (*evaluate(c0), c0)
     print(f"start J {best[0]:.3f} {best[1]}", flush=True)
-    es = cma.CMAEvolutionStrategy(s.z0(), 0.15, {"popsize": 8, "bounds": [0, 1], "seed": 3, "verbose": -9})
+    es = cma.CMAEvolutionStrategy(s.z0(), args.sigma, {"popsize": 8, "bounds": [0, 1], "seed": 3, "verbose": -9})
     n, t0 = 0, time.time()
     while n < args.budget:
         zs = es.ask()

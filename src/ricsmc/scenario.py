@@ -42,7 +42,7 @@ MAX_NESTING = 32  # deepest table/array nesting accepted in a scenario file
 MAX_FILE_BYTES = 1 << 20
 #: the controller a scenario runs when it names none: one that works on the twin (the paper-literal ``ric-ismc``
 #: limit-cycles between the stops, docs/retuning.md)
-DEFAULT_CONTROLLER = "ric-ismc-retuned"
+DEFAULT_CONTROLLER = "ric-ismc-tuned"
 
 
 @dataclass(frozen=True)

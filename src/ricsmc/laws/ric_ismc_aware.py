@@ -138,7 +138,8 @@ class RicIsmcAwareConfig:
     anti_windup: bool = param(True, doc="conditional integration while saturated")
     estimator: str = param("observer", doc="rate estimate: model-based observer, or the filtered derivative",
                            choices=("observer", "filter"))  # fmt: skip
-    observer_order: int = param(3, "", 3, 4, "observer states: 3 = (q, q', d) with a constant-in-the-mean d; "
+    observer_order: tuple[int, int] = param((3, 3), "", 3, 4, "observer states per axis: 3 = (q, q', d) with a "
+                                "constant-in-the-mean d; "
                                 "4 = (q, q', d, d') with a ramp model of d (its lag to a slowly varying torque is "
                                 "then of second order in omega/omega_o)")  # fmt: skip
     observer_bandwidth: Pair = param((15.0, 10.0), "rad/s", 0.1, 500.0, "triple observer pole omega_o")
@@ -394,7 +395,7 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
         p[OBS] = 1.0 if obs else 0.0
         ad, bd = _observer_model(a_n, ts)
         p[AD : AD + 9], p[BD : BD + 3] = ad.ravel(), bd
-        if obs and cfg.observer_order == 4:
+        if obs and cfg.observer_order[i] == 4:
             ad4, _ = _observer_model(a_n, ts, 4)
             p[AD : AD + 9] = ad4[:3, :3].ravel()
             p[AX4 : AX4 + 3] = ad4[:3, 3]
