@@ -459,8 +459,9 @@ def test_mpc_plan_respects_the_input_limits_where_the_lqr_would_not():
 def mpc_steps():
     """12 s of paper-sim (worst-case plant, wind, quantisation; 30 deg / 90 deg steps at 5 s) with the MPC, every
     command recorded."""
-    sc = load_scenario("paper-sim", {"duration": 12.0, "reference": {"psi": {"max_rate_deg_s": 0.0},
-                                                                     "phi": {"max_rate_deg_s": 0.0}}})  # unshaped
+    sc = load_scenario(
+        "paper-sim", {"duration": 12.0, "reference": {"psi": {"max_rate_deg_s": 0.0}, "phi": {"max_rate_deg_s": 0.0}}}
+    )  # unshaped
     ctrl = make_controller(sc, "mpc")
     seen: list[np.ndarray] = []
 

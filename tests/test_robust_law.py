@@ -85,6 +85,7 @@ def test_friction_at_the_reference_rate_is_the_nominal_friction_law_of_the_refer
         _, diag = _step(P, S, (0.0, 0.0), _ref(dq=vr))
         taus[mode] = diag[:, D_TAU].copy()
         vh = S[:, aw.VH].copy()  # the estimate after the observer's update (the same in both designs)
+
     def f(i, v):
         return NOM.coulomb[i] * math.tanh(v / NOM.v_coulomb) + NOM.viscous[i] * v
 
