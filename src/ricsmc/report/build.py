@@ -52,7 +52,17 @@ from .claims import (
     fair_summary,
     vertex_configs,
 )
-from .inputs import PLAN_FILE, EnsembleEntry, LogError, Section, StudyPlan, find_inputs, load_ensemble, load_log
+from .inputs import (
+    PLAN_FILE,
+    EnsembleEntry,
+    LogError,
+    Section,
+    StudyPlan,
+    find_inputs,
+    load_ensemble,
+    load_log,
+    read_ensemble_of,
+)
 from .literature import baselines_blocks, csv_name, read_baselines
 
 __all__ = ["build_report", "ReportOutput", "write_metrics_csv", "error_bands", "sigma_bands", "VERTEX_DIR",
@@ -153,17 +163,7 @@ def is_vertex_entry(entry: EnsembleEntry) -> bool:
 def load_vertex_ensemble(path: Path, scenario: str, controller: str) -> Any:
     """The vertex ensemble of a table, checked against the plan's entry (:class:`LogError` otherwise): an
     ensemble of ``scenario`` / ``controller`` with the design ``vertices`` (column ``design_row``)."""
-    import pyarrow as pa
-
-    from ..sim.ensemble import EnsembleResult
-
-    try:
-        ens = EnsembleResult.read_parquet(path)
-    except (pa.ArrowException, OSError, ValueError, KeyError, TypeError) as exc:
-        raise LogError(f"{path}: not a ricsmc ensemble table ({str(exc).strip().splitlines()[0]})") from None
-    if (ens.scenario.name, ens.controller) != (scenario, controller):
-        raise LogError(f"{path}: holds the ensemble {ens.scenario.name} / {ens.controller}, but {PLAN_FILE} lists "
-                       f"it for {scenario} / {controller}")  # fmt: skip
+    ens = read_ensemble_of(path, scenario, controller)
     if ens.design != "vertices" or "design_row" not in ens.columns:
         raise LogError(f"{path}: not a vertex ensemble (design {ens.design or 'none'!r}); {PLAN_FILE} lists it "
                        f"under {VERTEX_DIR}/")  # fmt: skip

@@ -383,12 +383,9 @@ def load_log(path: Path) -> Any:
     return result
 
 
-def load_ensemble(path: Path, scenario: str, controller: str, seeds: Sequence[int]) -> Any:
-    """The :class:`~ricsmc.sim.ensemble.EnsembleResult` of a table, checked against the plan's entry.
-
-    Raises :class:`LogError` when the file is not an ensemble table, holds another scenario or controller,
-    or was run on other seeds than the plan's (the comparisons pair runs by seed).
-    """
+def read_ensemble_of(path: Path, scenario: str, controller: str) -> Any:
+    """The :class:`~ricsmc.sim.ensemble.EnsembleResult` of a table that must hold ``scenario`` / ``controller``
+    (:class:`LogError` when it is not an ensemble table or holds another pair)."""
     import pyarrow as pa
 
     from ..sim.ensemble import EnsembleResult
@@ -400,6 +397,16 @@ def load_ensemble(path: Path, scenario: str, controller: str, seeds: Sequence[in
     if (ens.scenario.name, ens.controller) != (scenario, controller):
         raise LogError(f"{path}: holds the ensemble {ens.scenario.name} / {ens.controller}, but {PLAN_FILE} lists "
                        f"it for {scenario} / {controller}")  # fmt: skip
+    return ens
+
+
+def load_ensemble(path: Path, scenario: str, controller: str, seeds: Sequence[int]) -> Any:
+    """The :class:`~ricsmc.sim.ensemble.EnsembleResult` of a table, checked against the plan's entry.
+
+    Raises :class:`LogError` when the file is not an ensemble table, holds another scenario or controller,
+    or was run on other seeds than the plan's (the comparisons pair runs by seed).
+    """
+    ens = read_ensemble_of(path, scenario, controller)
     got = [int(s) for s in ens.seeds]
     if got != [int(s) for s in seeds]:
         raise LogError(f"{path}: ensemble seeds {_seed_text(got)} differ from the plan's {_seed_text(seeds)}")
