@@ -137,3 +137,83 @@ def test_the_watchdog_survives_ctrl_c_to_the_process_group_and_still_trips(tmp_p
         hb.a[0] = 2  # DONE
         proc.wait(5)
         hb.close(unlink=True)
+
+
+def _datagrams():
+    """Datagrams a broken or hostile peer might send: raw bytes, and valid headers of every type with payloads
+    truncated, padded or holding non-finite inputs."""
+    from hypothesis import strategies as st
+
+    from ricsmc.rt import protocol as P
+
+    header = st.builds(lambda kind, seq, ver, magic: P.HEADER.pack(magic, ver, kind, 0, seq, 0),
+                       st.integers(0, 255), st.integers(0, 2**32 - 1), st.sampled_from([P.VERSION, 0, 2]),
+                       st.sampled_from([P.MAGIC, b"RSMX", b"\0\0\0\0"]))  # fmt: skip
+    cmd = st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(), st.floats()).map(
+        lambda u: P.header(P.CMD, 1, 0) + P.CMD_FMT.pack(*u, 0)
+    )
+    return st.one_of(
+        st.binary(max_size=120),
+        st.tuples(header, st.binary(max_size=40)).map(lambda hp: hp[0] + hp[1]),
+        cmd.flatmap(lambda d: st.integers(0, len(d)).map(lambda n: d[:n])),
+    )
+
+
+def test_the_server_keeps_serving_through_malformed_datagrams_and_stops_within_a_second_of_sigint():
+    """Oracle: the protocol (rt/protocol.py). No datagram, from the session's peer or another, ends the server;
+    each malformed one is counted in STATS 'rejected' and named on stderr with its peer; a valid client then
+    still gets its ACK and its measurements; SIGINT ends the process within 1 s with exit 0. Observed before
+    the fix: a CMD shorter than ``<3dI`` killed the server with ``struct.error``."""
+    import json
+    import signal
+    import socket
+
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from ricsmc.rt import protocol as P
+
+    proc, port = _server("--seed", "3", "--scheduling", "off")
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the session's client
+    other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # an unknown peer
+    for s in (peer, other):
+        s.settimeout(5.0)
+    addr = ("127.0.0.1", port)
+    try:
+        peer.sendto(P.header(P.HELLO, 0, 0) + P.HELLO_FMT.pack(0.001), addr)
+        assert P.HEADER.unpack_from(peer.recvfrom(4096)[0])[2] == P.ACK
+        sent = {"n": 0}
+
+        @settings(max_examples=400, deadline=None, database=None)
+        @given(_datagrams(), st.booleans())
+        def blast(data, from_peer):
+            (peer if from_peer else other).sendto(data, addr)
+            sent["n"] += 1
+
+        blast()
+        short = P.header(P.CMD, 1, 0) + b"\x01\x02"  # the reproduction of the issue
+        peer.sendto(short, addr)
+        time.sleep(0.2)
+        assert proc.poll() is None, proc.stderr.read()
+        other.sendto(P.header(P.STATS, 0, 0), addr)
+        stats = json.loads(other.recvfrom(65536)[0][P.HEADER.size :])
+        assert stats["rejected"] >= 1
+        # a valid client still gets a session: ACK, then measurements of the twin
+        fresh = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        fresh.settimeout(5.0)
+        fresh.sendto(P.header(P.HELLO, 0, 0) + P.HELLO_FMT.pack(0.001), addr)
+        kinds = [P.HEADER.unpack_from(fresh.recvfrom(4096)[0])[2] for _ in range(5)]
+        assert kinds[0] == P.ACK and P.MEAS in kinds[1:]
+        fresh.close()
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=10)
+        assert time.monotonic() - t0 < 1.0 and proc.returncode == 0, err
+        assert "Traceback" not in err
+        assert f"ignored a datagram from 127.0.0.1:{peer.getsockname()[1]}" in err
+        assert json.loads(out.strip().splitlines()[-1])["rejected"] >= 1
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        peer.close()
+        other.close()

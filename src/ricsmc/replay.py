@@ -46,6 +46,7 @@ class ReplayReport:
     controller: str = ""  # the law replayed (measurements replay)
     logged_controller: str = ""  # the law that produced the log
     differences: dict[str, dict[str, float]] = field(default_factory=dict)  # column -> max_abs, rms (measurements)
+    warnings: list[str] = field(default_factory=list)  # what makes the comparison say little (a short log)
 
     @property
     def other_law(self) -> bool:
@@ -147,6 +148,10 @@ def replay_log(path: str | Path) -> ReplayReport:
     return report
 
 
+#: shortest log on which replaying another law than the logged one is a comparison [s]
+MIN_COMPARE_S = 1.0
+
+
 def replay_measurements(path: str | Path, scenario: str | None = None, controller: str | None = None) -> ReplayReport:
     """Feed the logged measurements and references through the law and the actuator stage; compare u1..u3."""
     from .actuator import actuator_step
@@ -211,6 +216,13 @@ def replay_measurements(path: str | Path, scenario: str | None = None, controlle
         )
     if n < t.size:
         report.notes.append(f"{t.size - n} last row(s) not replayed (safe stop, or no finite measurements)")
+    span = float(t[n - 1] - t[0]) + sc.Ts if n else 0.0
+    if report.other_law and span < MIN_COMPARE_S:
+        report.warnings.append(
+            f"the log holds {n} replayed row(s), {1e3 * span:.3g} ms: too short to compare two laws (at least "
+            f"{MIN_COMPARE_S:g} s, {int(round(MIN_COMPARE_S / sc.Ts))} rows at Ts = {1e3 * sc.Ts:g} ms); both "
+            "laws start from the same trim, so a short log shows little or no difference"
+        )
     return report
 
 

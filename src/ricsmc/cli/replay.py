@@ -9,7 +9,7 @@ import typer
 from rich.markup import escape
 
 from .._config import ConfigError
-from ._common import EXIT_INTERRUPTED, _fail, app, console
+from ._common import EXIT_INTERRUPTED, _fail, app, console, err_console
 
 
 @app.command()
@@ -61,11 +61,13 @@ def replay(
                 raise ConfigError("--scenario applies to --measurements (or --controller) only")
             report = replay_log(log)
     except (ConfigError, ValueError, OSError, KeyError) as exc:
-        raise _fail(f"cannot replay {log}: {exc}") from None
+        raise _fail(f"cannot replay: {exc}" if str(log) in str(exc) else f"cannot replay {log}: {exc}") from None
     except KeyboardInterrupt:
         raise _fail("replay stopped", EXIT_INTERRUPTED) from None
     for note in report.notes:
         console.print(f"note: {escape(note)}", highlight=False, soft_wrap=True)
+    for warning in report.warnings:
+        err_console.print(f"[bold yellow]warning:[/bold yellow] {escape(warning)}", highlight=False, soft_wrap=True)
     what = "commands from the measurements" if measurements else "simulation"
     colour = "green" if report.ok else "red"
     console.print(f"{escape(str(log))}: {what} [{colour}]{escape(report.summary())}[/{colour}]", highlight=False,

@@ -17,7 +17,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from .._config import ConfigError
+from .._config import ConfigError, short_repr
 from ._common import _SUFFIX, EXIT_INTERRUPTED, _fail, _metrics_table, app, console, err_console, parse_overrides
 
 _COLOUR = {"ok": "green", "degraded": "yellow", "diverged": "red", "interrupted": "yellow"}
@@ -89,7 +89,11 @@ def run(
         if plant is not None:
             from ..ident._output import read_plant_file
 
-            over = {**over, "plant": {**read_plant_file(plant), **over.get("plant", {})}}
+            given = over.get("plant", {})
+            if not isinstance(given, dict):
+                raise ConfigError(f"--set plant must name a parameter (e.g. --set plant.T1=0.25) beside --plant "
+                                  f"{plant}; got plant = {short_repr(given)}")  # fmt: skip
+            over = {**over, "plant": {**read_plant_file(plant), **given}}
         sc = load_scenario(scenario, over)
         name = controller or sc.controller
         sc.controller_config(name)

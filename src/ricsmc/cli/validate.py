@@ -51,7 +51,7 @@ def validate(
         rep = validate_log(log, folder / f"{stem}__validate.png", disturbances, window)
         (folder / f"{stem}__validate.json").write_text(json.dumps(rep.to_dict(), indent=1))
     except (ValueError, OSError, KeyError) as exc:
-        raise _fail(f"cannot validate {log}: {exc}") from None
+        raise _fail(f"cannot validate: {exc}" if str(log) in str(exc) else f"cannot validate {log}: {exc}") from None
     table = Table(title=f"twin against {escape(log.name)} ({rep.rows} rows)")
     for head in ("channel", "NRMSE", "max |e| [deg]", "fit [%]"):
         table.add_column(escape(head), justify="right")  # rich would read "[deg]" as markup

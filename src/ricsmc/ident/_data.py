@@ -63,7 +63,7 @@ def _fail(path: Path, problem: str) -> LogDataError:
 def load_experiment(path: str | Path, profile: str | None = None) -> Experiment:
     """Read and check one log (LogDataError naming the file and the problem: unreadable, missing columns,
     too short, non-finite values, non-uniform time, unknown profile, a diverged run)."""
-    from ..io.logs import read_log
+    from ..io.logs import LogReadError, read_log
     from ..plants import get_profile
 
     p = Path(path)
@@ -71,6 +71,8 @@ def load_experiment(path: str | Path, profile: str | None = None) -> Experiment:
         raise _fail(p, "does not exist or is not a regular file")
     try:
         cols, meta = read_log(p)
+    except LogReadError as exc:  # it names the file: keep the problem
+        raise _fail(p, str(exc).removeprefix(f"{p}: ")) from None
     except Exception as exc:  # pyarrow, scipy.io and the CSV reader raise many kinds
         raise _fail(p, f"cannot be read as a ricsmc log ({type(exc).__name__}: {str(exc)[:200]})") from None
     missing = [c for c in REQUIRED_COLUMNS if c not in cols]
@@ -96,15 +98,20 @@ def load_experiment(path: str | Path, profile: str | None = None) -> Experiment:
         k = int(np.argmax(np.abs(steps - dt))) if dt > 0 else 0
         raise _fail(p, f"column t is not uniform: spacing {steps[k]:.6g} s at row {k + 1} against the median "
                        f"{dt:.6g} s (allowed deviation {100 * MAX_JITTER:g} %)")  # fmt: skip
-    name = str(meta.get("scenario", {}).get("name") or p.stem.split("__")[0])
-    prof_name = profile or meta.get("profile") or (meta.get("true_plant") or {}).get("profile")
+    scen = meta.get("scenario") if isinstance(meta.get("scenario"), dict) else {}  # absent or corrupted: unused
+    true_plant = meta.get("true_plant") if isinstance(meta.get("true_plant"), dict) else None
+    name = str(scen.get("name") or p.stem.split("__")[0])
+    prof_name = profile or meta.get("profile") or (true_plant or {}).get("profile")
     if not isinstance(prof_name, str):
         raise _fail(p, "metadata names no plant profile (ricsmc.profile); pass the profile explicitly")
     try:
         prof = get_profile(prof_name)
     except ConfigError as exc:
         raise _fail(p, str(exc)) from None
-    plant = dict(meta.get("scenario", {}).get("plant") or {"profile": prof.name})
+    plant = scen.get("plant") or {"profile": prof.name}
+    if not isinstance(plant, dict):
+        raise _fail(p, f"its scenario plant is not a table (got {type(plant).__name__})")
+    plant = dict(plant)
     if plant.get("profile", prof.name) != prof.name:
         raise _fail(p, f"its scenario plant is profile {plant.get('profile')!r}, not {prof.name!r}")
     try:
@@ -126,6 +133,5 @@ def load_experiment(path: str | Path, profile: str | None = None) -> Experiment:
         x0 = prof.rest(record, float(y[0, 0]), float(y[0, 1]), float(u[0, 2]) if prof.has_ballast else 0.0)
     if not math.isfinite(float(np.sum(x0))):
         raise _fail(p, "the initial state is not finite")
-    true_plant = meta.get("true_plant") if isinstance(meta.get("true_plant"), dict) else None
     return Experiment(name, str(p), prof.name, t, u, y, ref, np.asarray(x0, dtype=np.float64), dt, plant, true_plant,
                       str(meta.get("controller", "")))  # fmt: skip

@@ -36,12 +36,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_log", "read_log", "read_result", "log_metadata", "stream_metadata", "embedded_inputs",
+__all__ = ["write_log", "read_log", "read_result", "LogReadError", "log_metadata", "stream_metadata", "embedded_inputs",
            "materialize_inputs", "FORMATS", "MAX_EMBED_BYTES"]  # fmt: skip
 
 FORMATS = ("parquet", "csv", "mat")
 PREFIX = "ricsmc."
 MAX_EMBED_BYTES = 16 << 20  # CSV inputs larger than this are recorded by path and hash only
+
+
+class LogReadError(ValueError):
+    """A log that cannot be read: the message names the file and the problem (not found, unreadable, wrong
+    schema)."""
 
 
 def _json_float(v: Any) -> Any:
@@ -215,8 +220,47 @@ def _restore_dtypes(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[s
 
 
 def read_log(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Read a log written by :func:`write_log`: ``(columns, metadata)``, format from the file suffix."""
+    """Read a log written by :func:`write_log`: ``(columns, metadata)``, format from the file suffix.
+
+    Raises :class:`LogReadError` naming the file for a missing file, an unknown suffix, a file its format's
+    reader rejects (truncated, flipped bits) and a wrong schema: every column must be one-dimensional,
+    numeric and as long as ``t``, and the metadata a table.
+    """
     path = Path(path)
+    if not path.exists():
+        raise LogReadError(f"{path}: not found")
+    if not path.is_file():
+        raise LogReadError(f"{path}: not a file")
+    try:
+        cols, meta = _read_any(path)
+    except LogReadError:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- pyarrow, scipy.io, zlib and numpy raise many kinds on bad bytes
+        what = str(exc).splitlines()[0][:200] if str(exc) else ""
+        raise LogReadError(f"{path}: cannot be read as a {path.suffix or 'suffix-less'} log "
+                           f"({type(exc).__name__}{': ' + what if what else ''})") from None  # fmt: skip
+    _check_schema(path, cols, meta)
+    return cols, meta
+
+
+def _check_schema(path: Path, cols: dict[str, np.ndarray], meta: Any) -> None:
+    if not isinstance(meta, dict):
+        raise LogReadError(f"{path}: its metadata is not a table")
+    if "t" not in cols:
+        raise LogReadError(f"{path}: no column t (a ricsmc log has t, psi_meas, phi_meas, u1, ...)")
+    n = None
+    for name, v in cols.items():
+        v = np.asarray(v)
+        if v.ndim != 1 or v.dtype.kind not in "biuf":
+            raise LogReadError(f"{path}: column {name} holds {v.dtype} values of {v.ndim} dimension(s); a log "
+                               f"column is one number per row")  # fmt: skip
+        if n is None:
+            n = v.shape[0]
+        elif v.shape[0] != n:
+            raise LogReadError(f"{path}: column {name} has {v.shape[0]} rows, the first column {n}")
+
+
+def _read_any(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     suffix = path.suffix.lower()
     if suffix == ".arrows":
         from .stream import read_stream
@@ -257,9 +301,7 @@ def read_log(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         meta = _parse_meta(raw)
         cols = {k: np.atleast_1d(np.asarray(v)) for k, v in m.items() if not k.startswith("__")}
         return _restore_dtypes(cols, meta), meta
-    raise ValueError(
-        f"cannot read log {str(path)!r}: unknown suffix {suffix!r} (expected .parquet, .csv, .mat, .arrows)"
-    )
+    raise LogReadError(f"{path}: unknown log suffix {suffix!r} (expected .parquet, .csv, .mat, .arrows)")
 
 
 def _unjson(v: Any) -> Any:
@@ -274,16 +316,28 @@ def read_result(path: str | Path) -> Any:
     The result has the logged rows (decimated as written), the resolved scenario, the true plant and the
     full-rate metrics stored at the time of the run, so figures, metrics and reports work on it unchanged.
     """
+    cols, meta = read_log(path)
+    for key in ("scenario", "true_plant", "controller", "status"):
+        if key not in meta:
+            raise LogReadError(f"{path}: not a ricsmc log: metadata key {key!r} missing")
+    from .._config import ConfigError
+
+    try:
+        return _result(cols, meta)
+    except ConfigError as exc:  # an embedded scenario or plant that no longer validates (edited, corrupted)
+        raise LogReadError(f"{path}: its embedded configuration is not valid: {exc}") from None
+    except (KeyError, TypeError, AttributeError, IndexError, ValueError) as exc:  # metadata of the wrong shape
+        raise LogReadError(f"{path}: its metadata does not describe a run ({type(exc).__name__}: "
+                           f"{str(exc)[:200]})") from None  # fmt: skip
+
+
+def _result(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> Any:
     from .._config import build
     from ..laws._spec import ND
     from ..plants import get_profile
     from ..scenario import scenario_from_dict
     from ..sim.result import SimResult
 
-    cols, meta = read_log(path)
-    for key in ("scenario", "true_plant", "controller", "status"):
-        if key not in meta:
-            raise ValueError(f"{str(path)!r} is not a ricsmc log: metadata key {key!r} missing")
     sc = scenario_from_dict(meta["scenario"])
     prof = get_profile(meta["true_plant"].get("profile", "ce150"))
     true_p = build(prof.params_type, meta["true_plant"], "true_plant")

@@ -24,6 +24,7 @@ import json
 import math
 import select
 import socket
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -35,6 +36,10 @@ from .timing import WallClock
 from .twin import TwinPlant
 
 __all__ = ["Faults", "TwinServer", "check_loopback"]
+
+#: payload bytes each client-sent type needs after the header (a reply type sent to the server is ignored)
+PAYLOAD = {P.HELLO: 0, P.CMD: P.CMD_FMT.size, P.SAFE: 0, P.STATS: 0, P.BYE: 0, P.ACK: 0, P.MEAS: 0}
+MAX_REJECT_LINES = 20
 
 
 def check_loopback(host: str, what: str = "host") -> str:
@@ -107,7 +112,8 @@ class TwinServer:
         self.counters = {"sent": 0, "dropped": 0, "duplicated": 0, "reordered": 0, "delayed": 0, "last_seq": -1,
                          "commands": 0, "safe_received": 0, "safe_at_ns": 0, "sessions":
                          self.counters.get("sessions", 0), "scheduling": self.counters.get("scheduling", {}),
-                         "max_tick_lag_ns": 0, "held_ages_s": []}  # fmt: skip
+                         "max_tick_lag_ns": 0, "held_ages_s": [],
+                         "rejected": self.counters.get("rejected", 0)}  # fmt: skip
         self.safe = False
 
     def _send(self, pkt: bytes) -> None:
@@ -125,11 +131,28 @@ class TwinServer:
             ages.append(round((time.time_ns() - P.HEADER.unpack_from(pkt)[5]) * 1e-9, 7))
         self._send(pkt)
 
+    def _reject(self, addr: tuple[str, int], why: str) -> None:
+        """Count a datagram the protocol does not allow and say so on stderr (the first 20); keep serving."""
+        n = self.counters["rejected"] = self.counters.get("rejected", 0) + 1
+        if n <= MAX_REJECT_LINES:
+            tail = "; further ones are only counted (STATS 'rejected')" if n == MAX_REJECT_LINES else ""
+            print(f"twin-server: ignored a datagram from {addr[0]}:{addr[1]}: {why}{tail}", file=sys.stderr,
+                  flush=True)  # fmt: skip
+
     def _handle(self, data: bytes, addr: tuple[str, int]) -> None:
         if len(data) < P.HEADER.size:
+            self._reject(addr, f"{len(data)} bytes, shorter than the {P.HEADER.size}-byte header")
             return
         magic, version, kind, _flags, seq, _t = P.HEADER.unpack_from(data)
         if magic != P.MAGIC or version != P.VERSION:
+            self._reject(addr, f"magic {magic!r} version {version}, expected {P.MAGIC!r} version {P.VERSION}")
+            return
+        need = P.HEADER.size + PAYLOAD.get(kind, 0)
+        if kind not in PAYLOAD:
+            self._reject(addr, f"unknown type {kind} (known: {', '.join(map(str, sorted(PAYLOAD)))})")
+            return
+        if len(data) < need:
+            self._reject(addr, f"type {kind} of {len(data)} bytes, needs {need}")
             return
         if kind == P.HELLO:
             self._session_reset()
@@ -140,6 +163,9 @@ class TwinServer:
             self.sock.sendto(P.header(P.ACK, 0, time.time_ns()) + P.ACK_FMT.pack(self.ts, nx), addr)
         elif kind == P.CMD and addr == self.client and not self.safe:
             u1, u2, u3, _ack = P.CMD_FMT.unpack_from(data, P.HEADER.size)
+            if not (math.isfinite(u1) and math.isfinite(u2) and math.isfinite(u3)):
+                self._reject(addr, f"CMD with a non-finite input ({u1!r}, {u2!r}, {u3!r}); inputs held")
+                return
             self.u[0], self.u[1], self.u[2] = u1, u2, u3
             self.counters["commands"] += 1
         elif kind == P.SAFE:

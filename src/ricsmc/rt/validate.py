@@ -20,7 +20,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ValidationReport", "validate_log"]
+__all__ = ["ValidationReport", "validate_log", "MIN_VALIDATE_S"]
+
+#: shortest log the fit is computed on [s]: below it the angles barely leave their start
+MIN_VALIDATE_S = 1.0
 
 
 @dataclass
@@ -96,8 +99,10 @@ def validate_log(path: str | Path, out: str | Path | None = None, disturbances: 
         x = prof.rest(sc.plant, psi, phi, u3)
         return x
 
-    if n == 0:
-        raise ValueError(f"{str(path)!r} has no rows")
+    span = float(t[-1] - t[0]) + every * sc.Ts if n else 0.0
+    if span < MIN_VALIDATE_S:
+        raise ValueError(f"{path}: too short to validate: {n} row(s) over {1e3 * span:.3g} ms; the fit needs at "
+                         f"least {MIN_VALIDATE_S:g} s of log")  # fmt: skip
     if not np.isfinite(X0[0]).all():
         notes.append("the log has no plant state: the twin starts from the scenario's start at the first angles")
     x = start(0)
@@ -129,6 +134,9 @@ def validate_log(path: str | Path, out: str | Path | None = None, disturbances: 
                 x[:] = np.nan
                 break
     channels = {"psi": _fit(Y[:, 0], ys[:, 0]), "phi": _fit(Y[:, 1], ys[:, 1])}
+    for name, c in channels.items():
+        if not math.isfinite(c["fit_percent"]):
+            notes.append(f"{name} does not move in the log (or has no finite rows): its NRMSE and fit are undefined")
     rep = ValidationReport(str(path), n, channels, t, Y, ys, notes)
     if out is not None:
         rep.figure = str(_figure(rep, Path(out)))
