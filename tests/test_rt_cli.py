@@ -57,7 +57,7 @@ def test_sigint_stops_safely_with_exit_130(tmp_path):
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, (out, err)
-    assert "safe stop: SIGINT received; outputs at 0 V; log written to" in " ".join(err.split())
+    assert "safe stop: SIGINT received; inputs at their safe value 0 MU; log written to" in " ".join(err.split())
     cols, meta = read_log(tmp_path / "nominal__ric-ismc-tuned.parquet")
     assert meta["status"] == "interrupted" and meta["realtime"]["stop_kind"] == "signal"
     mode = cols["rt_mode"]
@@ -92,7 +92,8 @@ def test_the_card_ends_at_0v_on_sigterm_and_on_kill(tmp_path, how):
     else:  # the stream survives: readable, marked incomplete, at most about a flush interval short
         assert proc.returncode == -signal.SIGKILL
         cols, meta = read_log(partial)
-        assert meta["incomplete"] and cols["t"].size > 50 and np.isfinite(cols["psi_meas"]).all()
+        law_rows = cols["rt_mode"] == 0  # a skipped period (overrun policy skip, a loaded machine) logs NaN angles
+        assert meta["incomplete"] and cols["t"].size > 50 and np.isfinite(cols["psi_meas"][law_rows]).all()
         assert not list(Path("/dev/shm").glob(f"ricsmc-wd-{proc.pid}-*"))  # the orphaned watchdog cleaned up
 
 

@@ -193,7 +193,8 @@ def test_backend_spec_errors_name_the_option(spec, text):
 
 @pytest.mark.parametrize(("over", "text"), [
     ({"overrun": "sometimes"}, "realtime.overrun must be one of skip, late, stop"),
-    ({"watchdog_periods": 0.5}, r"realtime.watchdog_periods must be in \[1, 1000\]"),
+    ({"watchdog_periods": 0.5}, r"realtime.watchdog_periods must be 0 \(use watchdog_ms\) or in \[1, 1000\]"),
+    ({"watchdog_ms": 0.5}, r"realtime.watchdog_ms must be in \[1, 10000\] ms"),
     ({"flush_s": 1.0, "buffer_s": 1.5}, r"realtime.buffer_s must be at least 2 \* flush_s"),
     ({"mf624": {"dac_channels": [0, 0, 1]}}, "realtime.mf624.dac_channels must name distinct channels"),
     ({"mf624": {"angle_sign": [1.0, 0.0]}}, r"realtime.mf624.angle_sign\[1\] must be \+1 or -1"),
@@ -201,6 +202,21 @@ def test_backend_spec_errors_name_the_option(spec, text):
 def test_realtime_config_errors_name_the_field(over, text):
     with pytest.raises(ConfigError, match=text):
         load_scenario("nominal", {"realtime": over})
+
+
+def test_the_watchdog_limit_is_the_backends_unless_periods_are_given():
+    """Oracle: the documented rule (docs/realtime.md): the twin and UDP backends use realtime.watchdog_ms (a
+    desktop's or a VM's default, 50 ms), the MF624 the rig's strict realtime.mf624.watchdog_ms (5 ms), and
+    realtime.watchdog_periods > 0 overrides both with that many sample times."""
+    from ricsmc.rt.backends.mf624 import Mf624Backend
+
+    cfg = _sc().realtime
+    assert TwinBackend("", cfg).watchdog_limit(cfg, 1e-3) == (0.05, "realtime.watchdog_ms = 50")
+    assert Mf624Backend("", cfg).watchdog_limit(cfg, 1e-3) == (0.005, "realtime.mf624.watchdog_ms = 5")
+    strict = load_scenario("nominal", {"realtime": {"watchdog_periods": 3}}).realtime
+    for be in (TwinBackend("", strict), Mf624Backend("", strict)):
+        limit, key = be.watchdog_limit(strict, 2e-3)
+        assert math.isclose(limit, 6e-3) and key == "realtime.watchdog_periods = 3"
 
 
 def test_the_safe_stop_ramp_writes_at_once_so_the_watchdog_never_sees_a_gap():

@@ -7,6 +7,7 @@ record of when it received SAFE (the watchdog on the UDP twin), and the loopback
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -69,7 +70,9 @@ def test_faults_are_counted_as_injected():
 
 def test_a_stalled_law_makes_the_udp_twin_safe_within_two_periods():
     proc, port = _server("--set", "Ts=0.02")
-    sc = load_scenario("nominal", {"duration": 2.0, "Ts": 0.02, "realtime": {"safe_ramp_s": 0.0}})
+    sc = load_scenario(
+        "nominal", {"duration": 2.0, "Ts": 0.02, "realtime": {"safe_ramp_s": 0.0, "watchdog_periods": 2.0}}
+    )
     from ricsmc.laws import get_law
     from ricsmc.sim.simulator import make_controller
 
@@ -92,8 +95,11 @@ def test_a_stalled_law_makes_the_udp_twin_safe_within_two_periods():
     srv = res.realtime["counters"]["server"]
     assert (
         res.realtime["stop_kind"] == "watchdog"
-        and "beyond realtime.watchdog_periods = 2 periods" in res.realtime["stop_reason"]
+        and "beyond the limit of 40 ms (realtime.watchdog_periods = 2)" in res.realtime["stop_reason"]
     )
+    # the stall it reports is the one it saw: positive, at least the limit, at most the 0.3 s sleep
+    gap_ms = float(re.search(r"no period completed for ([0-9.]+) ms", res.realtime["stop_reason"]).group(1))
+    assert 40.0 <= gap_ms <= 300.0
     assert srv["safe_received"] > 0 and 0 < srv["safe_at_ns"] - stall[0] <= 2 * sc.Ts * 1e9
 
 

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import math
+import os
+import time
 import tomllib
 from typing import Any
 
 import typer
-from rich.console import Console
+from rich.console import Console, ConsoleOptions, RenderResult
 from rich.markup import escape
+from rich.measure import Measurement
 from rich.table import Table
+from rich.text import Text
 
 from .._config import ConfigError, short_repr
 
@@ -17,7 +21,7 @@ app = typer.Typer(
     name="ricsmc",
     help="RIC-based integral sliding mode control on a Humosoft CE 150 digital twin.\n\n"
     "Exit codes: 0 finished (status ok or degraded), 1 the log could not be written or a replay differs, "
-    "2 bad input or a diverged run, 130 interrupted.",
+    "2 bad input or a diverged run, 130 interrupted (SIGINT), 143 stopped by SIGTERM (rt).",
     no_args_is_help=True,
     add_completion=False,
     rich_markup_mode=None,  # plain click help: no type noise such as '--help <bool>'
@@ -91,6 +95,99 @@ def _fail(msg: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code=code)
 
 
+class PlainProgress:
+    """The subset of :class:`rich.progress.Progress` the commands use, as plain lines for a log file, CI or
+    ``nohup``: ``description: done/total (pct), elapsed, ETA [fields]``, flushed, at most every ``every_s``
+    seconds per task and when a task completes. (A rich bar on a non-terminal prints nothing until the end.)"""
+
+    def __init__(self, out: Console, every_s: float = 10.0):
+        self.console = out
+        self.every_s = every_s
+        self.tasks: dict[int, dict[str, Any]] = {}
+
+    def __enter__(self) -> PlainProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for tid, t in self.tasks.items():
+            if t["printed"] != t["completed"]:
+                self._line(tid)
+
+    def add_task(self, description: str, total: float | None = None, **fields: Any) -> int:
+        tid = len(self.tasks)
+        now = time.monotonic()
+        self.tasks[tid] = {"description": description, "total": total, "completed": 0, "fields": dict(fields),
+                           "t0": now, "last": -math.inf, "printed": None}  # fmt: skip
+        return tid
+
+    def advance(self, tid: int, advance: float = 1) -> None:
+        self.update(tid, advance=advance)
+
+    def update(self, tid: int, *, completed: float | None = None, advance: float | None = None,
+               description: str | None = None, total: float | None = None, **fields: Any) -> None:  # fmt: skip
+        t = self.tasks[tid]
+        if completed is not None:
+            t["completed"] = completed
+        if advance is not None:
+            t["completed"] += advance
+        if description is not None:
+            t["description"] = description
+        if total is not None:
+            t["total"] = total
+        t["fields"].update(fields)
+        done = t["total"] is not None and t["completed"] >= t["total"]
+        if done or time.monotonic() - t["last"] >= self.every_s:
+            self._line(tid)
+
+    def _line(self, tid: int) -> None:
+        t = self.tasks[tid]
+        now = time.monotonic()
+        t["last"], t["printed"] = now, t["completed"]
+        elapsed = now - t["t0"]
+        done, total = t["completed"], t["total"]
+        parts = [f"{done:g}" + (f"/{total:g}" if total else "")]
+        if total:
+            parts.append(f"{100.0 * done / total:.0f} %")
+        parts.append(f"elapsed {_duration(elapsed)}")
+        if total and 0 < done < total:
+            parts.append(f"ETA {_duration(elapsed * (total - done) / done)}")
+        info = " ".join(str(v) for v in t["fields"].values() if v)
+        text = Text.from_markup(str(t["description"])).plain
+        print(f"{text}: {', '.join(parts)}" + (f" {info}" if info else ""), file=self.console.file, flush=True)
+
+
+def _duration(s: float) -> str:
+    return f"{s:.0f} s" if s < 120 else (f"{s / 60:.1f} min" if s < 7200 else f"{s / 3600:.1f} h")
+
+
+def progress_bar(*columns: Any, transient: bool = False) -> Any:
+    """A rich progress bar on a terminal, else :class:`PlainProgress` lines (docs/cli.md)."""
+    from rich.progress import Progress
+
+    if console.is_terminal:
+        return Progress(*columns, console=console, transient=transient)
+    return PlainProgress(console, float(os.environ.get("RICSMC_PROGRESS_S", "10")))
+
+
+class FitTable(Table):
+    """A rich table that folds into a vertical form (one block per row, ``header: value`` per line) when its
+    natural width exceeds the terminal's, instead of cutting names and numbers ("ric-i", "0.06…")."""
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        natural = Measurement.get(console, options.update_width(10_000), self).maximum  # unclamped width
+        if natural <= options.max_width:
+            yield from super().__rich_console__(console, options)
+            return
+        if self.title:
+            yield Text.from_markup(str(self.title), style="bold italic")
+        heads = [str(c.header) for c in self.columns]
+        cells = [list(c.cells) for c in self.columns]
+        for i in range(self.row_count):
+            for j, head in enumerate(heads):
+                lead = "- " if j == 0 else "  "
+                yield Text.from_markup(f"{lead}{head}: ") + Text.from_markup(str(cells[j][i]))
+
+
 def _num(v: Any) -> str:
     if isinstance(v, float):
         return "–" if math.isnan(v) else ("∞" if math.isinf(v) else f"{v:.3g}")
@@ -110,7 +207,7 @@ _SHOW = (
 
 def _metrics_table(rows: list[dict[str, Any]], title: str, with_run: bool = False) -> Table:
     """Metrics rows as a rich table; headers escaped so that the units in brackets are not read as markup."""
-    table = Table(title=title)
+    table = FitTable(title=title)
     keys = (("scenario", "scenario"), ("controller", "controller")) if with_run else ()
     for _, head in keys:
         table.add_column(head, overflow="fold")
@@ -131,7 +228,7 @@ def _claims_table(claims: list[dict[str, Any]], title: str = "claims over seeds"
     from ..report.html import display_unit, display_value
 
     n = sorted({int(r["n"]) for r in claims})
-    table = Table(title=f"{title} (n = {', '.join(map(str, n))} seeds)")
+    table = FitTable(title=f"{title} (n = {', '.join(map(str, n))} seeds)")
     for head in ("config", "claim", "metric, axis (scenario)", "RIC", "DOB", "RIC-DOB [95 % interval]", "verdict"):
         table.add_column(escape(head), overflow="fold", justify="right" if head in ("RIC", "DOB") else "left")
     for r in claims:

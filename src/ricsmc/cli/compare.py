@@ -7,12 +7,11 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from rich.progress import BarColumn, MofNCompleteColumn, TaskID, TextColumn, TimeElapsedColumn
 
 from .._config import ConfigError
 from ..io.paths import OutputError, prepare_out
-from ._common import EXIT_INTERRUPTED, _fail, _num, app, console, parse_overrides
+from ._common import EXIT_INTERRUPTED, FitTable, _fail, _num, app, console, parse_overrides, progress_bar
 from .mc import MAX_WORKERS, _int_option
 
 MAX_SEEDS = 100_000
@@ -58,7 +57,7 @@ def compare(
         sc = load_scenario(scenario, parse_overrides(overrides))
         prepare_out(out)  # a file, an unwritable or a NUL-containing --out fails here, before any run
         columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-        with Progress(*columns, console=console, transient=True) as bar:
+        with progress_bar(*columns, transient=True) as bar:
             tasks: dict[str, TaskID] = {}
 
             def progress(name: str, done: int, total: int) -> None:
@@ -75,7 +74,7 @@ def compare(
                     EXIT_INTERRUPTED) from None  # fmt: skip
     except OSError as exc:  # writing the results (a full disk, a folder removed meanwhile)
         raise _fail(f"--out {str(out)!r}: {exc.strerror or exc}") from None
-    table = Table(title=f"{res.scenario.name}: {len(res.seeds)} seeds, uncertainty {res.scenario.uncertainty.mode} "
+    table = FitTable(title=f"{res.scenario.name}: {len(res.seeds)} seeds, uncertainty {res.scenario.uncertainty.mode} "
                         "(medians over the finished runs)")  # fmt: skip
     table.add_column("#", justify="right")
     table.add_column("controller", no_wrap=True)

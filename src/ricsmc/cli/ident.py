@@ -7,11 +7,10 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from rich.progress import BarColumn, TaskID, TextColumn, TimeElapsedColumn
 
 from .._config import ConfigError
-from ._common import _fail, app, console
+from ._common import FitTable, _fail, app, console, progress_bar
 
 
 def _expand(paths: list[Path]) -> list[Path]:
@@ -82,7 +81,7 @@ def ident(
         nw = 1 if dask else (workers or local_cores())
         columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
                    TimeElapsedColumn())  # fmt: skip
-        with Progress(*columns, console=console, transient=False) as bar:
+        with progress_bar(*columns, transient=False) as bar:
             tasks: dict[str, TaskID] = {}
 
             def hook(st: str, phase: str, gen: int, best: float, evals: int) -> None:
@@ -101,7 +100,7 @@ def ident(
         md, page = write_report(res, report or out.with_name(out.stem + "_report"))
     except ConfigError as exc:
         raise _fail(str(exc)) from None
-    ptable = Table(title=f"identified parameters ({res.profile})")
+    ptable = FitTable(title=f"identified parameters ({res.profile})")
     for h in ("parameter", "prior", "identified", "95 % ±", "status"):
         ptable.add_column(h)
     for n in res.free:

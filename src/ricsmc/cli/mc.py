@@ -8,11 +8,11 @@ from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from .._config import ConfigError
-from ._common import _fail, _num, app, console, parse_overrides
+from ._common import FitTable, _fail, _num, app, console, parse_overrides, progress_bar
 
 MAX_RUNS = 10_000_000
 DEFAULT_RUNS = 100
@@ -108,7 +108,7 @@ def mc(
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TimeRemainingColumn())  # fmt: skip
     try:
-        with Progress(*columns, console=console, transient=False) as bar:
+        with progress_bar(*columns, transient=False) as bar:
             task = bar.add_task(f"{sc.name} / {name}: runs", total=total)
             res = simulate_many(sc, name, workers=w, client=scheduler, log_dir=out / "logs" if keep_logs else None,
                                 progress=lambda done, _total: bar.update(task, completed=done), **kw)  # fmt: skip
@@ -193,7 +193,7 @@ def _design_plan(sc: Any, design: str, params: str | None, draws: int | None, k:
 
 
 def _print_percentiles(res: Any, scenario: str, name: str) -> None:
-    table = Table(title=f"{scenario} / {name}: {res.n_runs} runs, uncertainty {res.scenario.uncertainty.mode} "
+    table = FitTable(title=f"{scenario} / {name}: {res.n_runs} runs, uncertainty {res.scenario.uncertainty.mode} "
                         f"(p5 / p50 / p95 over the runs with status ok)")  # fmt: skip
     table.add_column("metric")
     for axis in ("psi", "phi"):

@@ -9,10 +9,10 @@ from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
 from .._config import ConfigError
-from ._common import EXIT_INTERRUPTED, _claims_table, _fail, _metrics_table, app, console
+from ._common import EXIT_INTERRUPTED, _claims_table, _fail, _metrics_table, app, console, progress_bar
 
 
 @app.command()
@@ -76,7 +76,7 @@ def paper(
         signal.signal(signal.SIGINT, on_sigint) if threading.current_thread() is threading.main_thread() else None
     )
     try:
-        with Progress(*columns, console=console, transient=False) as bar:
+        with progress_bar(*columns, transient=False) as bar:
             task = bar.add_task("paper study", total=total)
 
             def hook(msg: str) -> None:

@@ -30,7 +30,15 @@ def rt(
     duration: Annotated[
         float | None, typer.Option("--duration", metavar="S", help="run length [s] (default: the scenario's duration)")
     ] = None,  # fmt: skip
-    out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="output folder of the log")] = Path("out/rt"),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            metavar="DIR",
+            help="output folder of the log [default: out/rt/KIND, KIND the backend's: twin, udp, mf624]",
+        ),  # fmt: skip
+    ] = None,
     overrides: Annotated[
         list[str] | None,
         typer.Option("--set", metavar="KEY=VALUE", help="override a scenario key, e.g. --set realtime.overrun=late"),
@@ -42,8 +50,8 @@ def rt(
     SCENARIO is a shipped scenario name or a TOML file; its [realtime] table sets the pacing, the overrun
     policy, the safety envelope and the backend's wiring (docs/realtime.md). The log goes to
     DIR/{scenario}__{controller}.parquet (streamed to .partial.arrows while running). Exit 0 when the run
-    completed, 2 on bad input or a safe stop on a fault, 130 on SIGINT, 143 on SIGTERM; the outputs are at 0 V
-    on every exit.
+    completed, 2 on bad input or a safe stop on a fault, 130 on SIGINT, 143 on SIGTERM; the inputs are at 0
+    (the card's outputs at 0 V) on every exit.
     """
     from ..io.paths import OutputError
     from ..rt.backends import BackendError
@@ -52,6 +60,10 @@ def rt(
 
     try:
         sc = load_scenario(scenario, parse_overrides(overrides))
+        if out is None:  # one folder per backend kind: a twin run and a UDP run of the README do not collide
+            from ..rt.backends import parse_spec
+
+            out = Path("out/rt") / parse_spec(backend)[0]
         result = run_realtime(sc, backend, controller, duration, out, force=force)
     except (ConfigError, OutputError, BackendError, PermissionError, OSError) as exc:
         raise _fail(str(exc)) from None
@@ -69,10 +81,11 @@ def rt(
         console.print(f"note: {escape(note)}", highlight=False, soft_wrap=True)
     console.print(f"log: {escape(str(result.path))}", highlight=False, soft_wrap=True)
     kind, reason = info["stop_kind"], info["stop_reason"]
+    safe = f"inputs at their safe value 0 {sc.profile.input_unit}"
     if kind == "signal":
         code = EXIT_SIGTERM if "SIGTERM" in reason else EXIT_INTERRUPTED
-        raise _fail(f"safe stop: {reason}; outputs at 0 V; log written to {result.path}", code)
+        raise _fail(f"safe stop: {reason}; {safe}; log written to {result.path}", code)
     if kind != "completed":
-        raise _fail(f"safe stop ({kind}): {reason}; outputs at 0 V; log written to {result.path}")
+        raise _fail(f"safe stop ({kind}): {reason}; {safe}; log written to {result.path}")
     console.print(_metrics_table(result.metrics, f"{escape(sc.name)} / {escape(result.controller)} (real time)"))
     console.print(f"status {result.status}", highlight=False)

@@ -164,23 +164,23 @@ def scenarios() -> None:
         try:
             sc = load_scenario(name)
             first = first or sc
-            table.add_row(name, f"{sc.duration:g}", sc.controller, sc.description)
+            table.add_row(escape(name), f"{sc.duration:g}", escape(sc.controller), escape(sc.description))
         except ConfigError as exc:
-            table.add_row(name, "", "", f"[red]invalid: {escape(str(exc))}[/red]")
+            table.add_row(escape(name), "", "", f"[red]invalid: {escape(str(exc))}[/red]")
     console.print(table)
-    ctrl = Table(title="controllers (presets of controllers.toml; a scenario may add [controllers.NAME])")
+    ctrl = Table(title=escape("controllers (presets of controllers.toml; a scenario may add [controllers.NAME])"))
     ctrl.add_column("name")
     ctrl.add_column("kind")
     if first is not None:
         for n, cfg in first.controllers:
-            ctrl.add_row(n, cfg.kind)
-    ctrl.add_row("open-loop", "open-loop ([openloop] schedule)")
+            ctrl.add_row(escape(n), escape(cfg.kind))
+    ctrl.add_row("open-loop", escape("open-loop ([openloop] schedule)"))
     console.print(ctrl)
-    kinds = Table(title="law kinds (kind = ... in [controllers.NAME])")
+    kinds = Table(title=escape("law kinds (kind = ... in [controllers.NAME])"))
     kinds.add_column("kind")
     kinds.add_column("law")
     for k in law_kinds():
-        kinds.add_row(k, get_law(k).summary)
+        kinds.add_row(escape(k), escape(get_law(k).summary))
     console.print(kinds)
 
 

@@ -8,9 +8,8 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.table import Table
 
-from ._common import _fail, app, console
+from ._common import FitTable, _fail, app, console
 
 
 @app.command()
@@ -52,7 +51,7 @@ def validate(
         (folder / f"{stem}__validate.json").write_text(json.dumps(rep.to_dict(), indent=1))
     except (ValueError, OSError, KeyError) as exc:
         raise _fail(f"cannot validate: {exc}" if str(log) in str(exc) else f"cannot validate {log}: {exc}") from None
-    table = Table(title=f"twin against {escape(log.name)} ({rep.rows} rows)")
+    table = FitTable(title=f"twin against {escape(log.name)} ({rep.rows} rows)")
     for head in ("channel", "NRMSE", "max |e| [deg]", "fit [%]"):
         table.add_column(escape(head), justify="right")  # rich would read "[deg]" as markup
     for name, c in rep.channels.items():

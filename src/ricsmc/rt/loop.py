@@ -41,7 +41,7 @@ from .backends import Backend, BackendError, open_spec
 from .logger import MODE_LAW, MODE_SAFE, MODE_SKIPPED, LogRing, RtResult, rt_result
 from .safety import Envelope, ramp_value
 from .timing import TIMING_COLUMNS, WallClock, summarize
-from .watchdog import ARMED, DONE, LAST, TRIP_NOW, TRIP_T, TRIPPED, start_watchdog
+from .watchdog import ARMED, DONE, TRIP_GAP, TRIP_NOW, TRIP_T, TRIPPED, start_watchdog
 
 __all__ = ["run_realtime", "RtResult", "STOP_KINDS"]
 
@@ -176,6 +176,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
 
     _warm(run, law_step, compiled or step is None)
     n, ts = run.n, sc.Ts
+    wd_limit_s, wd_key = be.watchdog_limit(cfg, ts)
     ts_ns = int(round(ts * 1e9))
     every = run.log_every
     ramp_steps = int(round(cfg.safe_ramp_s / ts))
@@ -243,7 +244,7 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
         be.open(run, clock)
         ring.start()
         if cfg.watchdog and not simulated:
-            wd_proc, hb = start_watchdog(be.watchdog_action(), ts, cfg.watchdog_periods,
+            wd_proc, hb = start_watchdog(be.watchdog_action(), ts, wd_limit_s / ts,
                                          cfg.priority + 1 if cfg.scheduling != "off" else 0)  # fmt: skip
         if threading.current_thread() is threading.main_thread():
             for s in _SIGNAL_NAMES:
@@ -300,12 +301,12 @@ def run_realtime(scenario: str | Path | Scenario, backend: str | Backend = "twin
                 raise _Stop("envelope", f"t = {t:.4f} s: {why}")
             t_comp = now()
             if hb is not None and hb.a[0] == TRIPPED:
-                gap_ms = (int(hb.a[TRIP_T]) - int(hb.a[LAST])) / 1e6  # trip time - last completed period
-                raise _Stop("watchdog", f"the watchdog drove the outputs safe before t = {t:.4f} s: no period "
-                            f"completed for {gap_ms:.2f} ms, beyond realtime.watchdog_periods = "
-                            f"{cfg.watchdog_periods:g} periods ({cfg.watchdog_periods * ts * 1e3:g} ms); on a "
-                            "virtual machine the host can stall the vCPU that long (docs/realtime.md)",
-                            ramp=False)  # fmt: skip
+                gap_ms = int(hb.a[TRIP_GAP]) / 1e6  # the stall the watchdog saw when it tripped
+                raise _Stop("watchdog", f"the watchdog drove the outputs safe before t = {t:.4f} s: this machine "
+                            f"did not hold the period: no period completed for {gap_ms:.2f} ms "
+                            f"({gap_ms / (ts * 1e3):.1f} periods of {ts * 1e3:g} ms), beyond the limit of "
+                            f"{wd_limit_s * 1e3:g} ms ({wd_key}); on a virtual machine the host can stall the vCPU "
+                            "that long: raise the limit or lower the rate (docs/realtime.md)", ramp=False)  # fmt: skip
             try:
                 be.write(k, u)
             except BackendError as exc:

@@ -1,9 +1,11 @@
 """The watchdog: a separate process that drives the outputs safe when the loop stops completing periods.
 
-The loop and the watchdog share a small heartbeat file (``/dev/shm``, eight int64: state, time of the last
-completed period, periods completed, time of the trip, watchdog pid, timeout, loop pid, safe writes). Every
+The loop and the watchdog share a small heartbeat file (``/dev/shm``, sixteen int64 slots: state, time of the last
+completed period, periods completed, time of the trip, watchdog pid, timeout, loop pid, safe writes, the
+stall it saw when it tripped). Every
 period the loop writes the time it completed it. The watchdog polls; when no period completed for
-``timeout`` (``realtime.watchdog_periods`` sample times), when the loop asks it to (``TRIP_NOW``: the safe
+``timeout`` (the backend's limit: ``realtime.watchdog_ms``, ``realtime.mf624.watchdog_ms`` on the rig, or
+``realtime.watchdog_periods`` sample times), when the loop asks it to (``TRIP_NOW``: the safe
 stop itself failed), or when the loop's process is gone (``kill -9``), it applies the backend's safe action on
 its own: for an MF624 it has the card's registers mapped and writes 0 V to the wired DACs and clears DACEN;
 for the UDP twin it sends SAFE datagrams. It then keeps the outputs safe until the loop ends.
@@ -35,11 +37,12 @@ except ImportError:  # run as a script: this folder is sys.path[0]
     import mf624_map  # type: ignore[no-redef]
     import protocol  # type: ignore[no-redef]
 
-__all__ = ["Heartbeat", "start_watchdog", "STARTING", "ARMED", "DONE", "TRIPPED", "TRIP_NOW"]
+__all__ = ["Heartbeat", "start_watchdog", "STARTING", "ARMED", "DONE", "TRIPPED", "TRIP_NOW", "TRIP_GAP"]
 
 STARTING, ARMED, DONE, TRIPPED, TRIP_NOW = 0, 1, 2, 3, 4
-STATE, LAST, COUNT, TRIP_T, WD_PID, TIMEOUT, LOOP_PID, SAFE_WRITES = range(8)
-_SIZE = 64
+STATE, LAST, COUNT, TRIP_T, WD_PID, TIMEOUT, LOOP_PID, SAFE_WRITES, TRIP_GAP = range(9)
+_SLOTS = 16
+_SIZE = 8 * _SLOTS
 
 
 class Heartbeat:
@@ -51,7 +54,7 @@ class Heartbeat:
             self.path.write_bytes(b"\0" * _SIZE)
         self._fh = open(self.path, "r+b")  # noqa: SIM115 (closed by close())
         self._mm = mmap.mmap(self._fh.fileno(), _SIZE)
-        self.a = (ctypes.c_int64 * 8).from_buffer(self._mm)
+        self.a = (ctypes.c_int64 * _SLOTS).from_buffer(self._mm)
 
     def beat(self, now_ns: int, k: int) -> None:
         """Period ``k`` completed at ``now_ns``."""
@@ -135,10 +138,12 @@ def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float,
                 return 0
             now = time.monotonic_ns()
             orphan = os.getppid() != loop_pid
-            if st == TRIP_NOW or orphan or (st == ARMED and now - int(a[LAST]) > timeout_ns):
+            last = int(a[LAST])
+            if st == TRIP_NOW or orphan or (st == ARMED and now - last > timeout_ns):
                 act.apply()
                 a[SAFE_WRITES] += 1
                 if st != TRIPPED:
+                    a[TRIP_GAP] = now - last  # the stall it saw (the loop may complete a period meanwhile)
                     a[TRIP_T] = time.monotonic_ns()
                     a[STATE] = TRIPPED
                 last_apply = now

@@ -56,7 +56,7 @@ class Backend:
         raise NotImplementedError
 
     def safe(self) -> None:
-        """Outputs to their safe values (0 V) now."""
+        """Outputs to their safe values (inputs 0, the card's outputs 0 V) now."""
 
     def close(self) -> None:
         """Outputs safe, device released (idempotent)."""
@@ -64,6 +64,13 @@ class Backend:
     def watchdog_action(self) -> dict[str, Any]:
         """How the watchdog process drives the outputs safe by itself (``{"kind": "none"}``: it cannot)."""
         return {"kind": "none"}
+
+    def watchdog_limit(self, cfg: Any, ts: float) -> tuple[float, str]:
+        """The watchdog's limit [s] and the key that set it: ``realtime.watchdog_periods`` sample times when it is
+        > 0, else this backend's own (the base: ``realtime.watchdog_ms``, suited to a desktop or a VM)."""
+        if cfg.watchdog_periods > 0:
+            return cfg.watchdog_periods * ts, f"realtime.watchdog_periods = {cfg.watchdog_periods:g}"
+        return cfg.watchdog_ms * 1e-3, f"realtime.watchdog_ms = {cfg.watchdog_ms:g}"
 
     def counters(self) -> dict[str, Any]:
         """Backend statistics for the log's metadata (e.g. UDP packet faults)."""

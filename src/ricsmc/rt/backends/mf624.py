@@ -185,6 +185,12 @@ class Mf624Backend(Backend):
                 self.maps.close()
                 self.maps = None
 
+    def watchdog_limit(self, cfg: Any, ts: float) -> tuple[float, str]:
+        """The rig's strict limit ``realtime.mf624.watchdog_ms`` (``realtime.watchdog_periods`` when > 0)."""
+        if cfg.watchdog_periods > 0:
+            return super().watchdog_limit(cfg, ts)
+        return cfg.mf624.watchdog_ms * 1e-3, f"realtime.mf624.watchdog_ms = {cfg.mf624.watchdog_ms:g}"
+
     def watchdog_action(self) -> dict[str, Any]:
         return {
             "kind": "mf624",
