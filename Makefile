@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test readme lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -17,6 +17,9 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+readme: $(STAMP)  # every command line of the README, in order, shortened (tests/test_readme.py; 15-25 min)
+	RICSMC_README_TEST=1 $(BIN)/python -m pytest -q -s tests/test_readme.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests tools benchmarks

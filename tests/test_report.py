@@ -152,6 +152,15 @@ def test_report_from_the_files_of_a_study_matches_the_study_and_does_not_simulat
     assert {float(c["median_ric" if "RIC-ISMC" in c["claim"] else "median_dob"]) for c in stiff} == {0.0}
     assert {r.status for (s, _), r in out.results.items() if s == "stiff"} == {"diverged"}
 
+    # the first screen leads with the result per configuration (claims.csv's own counts), the method after it
+    head = html.index("<h2 id='headline'>")
+    headline = html[head : html.index("How to read this report")]
+    for cfg in {c["configuration"] for c in claims}:
+        comp = [c for c in claims if c["configuration"] == cfg and not c["claim"].startswith("excellent tracking")]
+        counts = ", ".join(f"{v} {k}" for v in ("yes", "no", "tie", "inconclusive")
+                           if (k := sum(c["verdict"] == v for c in comp)))  # fmt: skip
+        assert f", {cfg}</b>" in headline and f"; {counts})" in headline, (cfg, counts, headline)
+
     zoom = out.results  # detailed runs; the zoom logs are read back by the report
     from ricsmc.report.inputs import load_log
 

@@ -93,6 +93,26 @@ def test_friction_at_the_reference_rate_is_the_nominal_friction_law_of_the_refer
         assert taus["reference"][i] - taus["estimate"][i] == pytest.approx(f(i, vr[i]) - f(i, vh[i]), rel=1e-9)
 
 
+def test_friction_smoothing_spreads_the_coulomb_term_of_the_reference_compensation():
+    """Oracle: the definition. With friction_smoothing = v_s the compensation at the reference rate is
+    C tanh(v_r/v_s) + B v_r: against the default (v_s = v_coulomb) the torque differs by
+    C (tanh(v_r/v_s) - tanh(v_r/v_c)) per axis; v_s = 0 is the default to the last bit. The rates are small
+    (0.01, -0.02 rad/s) so that the two tanh differ by far more than the tolerance."""
+    vr, vs = (0.01, -0.02), (0.2, 0.05)
+    taus = {}
+    for smoothing in ((0.0, 0.0), vs):
+        P, S = _design(friction_rate="reference", friction_smoothing=smoothing)
+        _, diag = _step(P, S, (0.0, 0.0), _ref(dq=vr))
+        taus[smoothing] = diag[:, D_TAU].copy()
+    P0, S0 = _design(friction_rate="reference")
+    _, diag0 = _step(P0, S0, (0.0, 0.0), _ref(dq=vr))
+    assert np.array_equal(diag0[:, D_TAU], taus[(0.0, 0.0)])
+    for i in range(2):
+        want = NOM.coulomb[i] * (math.tanh(vr[i] / vs[i]) - math.tanh(vr[i] / NOM.v_coulomb))
+        assert taus[vs][i] - taus[(0.0, 0.0)][i] == pytest.approx(want, rel=1e-9)
+        assert abs(want) > 1e-3 * NOM.coulomb[i]
+
+
 def test_disturbance_feed_forward_subtracts_the_observers_estimate():
     """Oracle: the definition. disturbance_gain g_d adds -g_d d_hat to the torque demand of each axis (a flipped
     sign or a dropped term changes the difference)."""

@@ -54,6 +54,7 @@ SPACES = {
         ("observer_bandwidth", 1, 1.5, 10.0), ("motor_tc", 0, 0.03, 0.3), ("motor_tc", 1, 0.05, 0.3),
         ("reaction_filter_tc", None, 0.05, 2.0), ("command_filter_tc", 0, 0.002, 0.1),
         ("command_filter_tc", 1, 0.002, 0.1), ("disturbance_gain", 0, 0.2, 1.0), ("disturbance_gain", 1, 0.2, 1.0),
+        ("friction_smoothing", 0, 0.01, 2.0), ("friction_smoothing", 1, 0.01, 2.0),
     ],
     "dob-smc": [
         ("Lambda", 0, 0.4, 8.0), ("Lambda", 1, 0.4, 8.0), ("lambda2", 0, 0.05, 3.0), ("lambda2", 1, 0.05, 3.0),

@@ -103,7 +103,8 @@ REAC_F = 60  # exp(-Ts/T_f): first-order low-pass of u1 before the reaction mode
 CMD_F = 61  # exp(-Ts/T_cmd): first-order low-pass of the torque demand (0 = none)
 AX4 = 62  # 62..64: observer Ad[0..2, 3], the disturbance rate's column (observer_order = 4; else 0)
 LG4 = 65  # observer gain of the disturbance rate (observer_order = 4; else 0)
-NP = 66
+INV_VS = 66  # 1/v_s [s/rad]: Coulomb smoothing of the friction compensation at the reference rate
+NP = 67
 
 # state columns
 VF1 = 0  # velocity filter: filtered angle [rad]
@@ -167,6 +168,10 @@ class RicIsmcAwareConfig:
                                     "on the torque demand (noise out of the voltages); 0 = none")  # fmt: skip
     friction_rate: str = param("estimate", doc="rate the friction compensation is evaluated at: the observer's "
                                "estimate or the reference rate", choices=("estimate", "reference"))  # fmt: skip
+    friction_smoothing: Pair = param((0.0, 0.0), "rad/s", 0.0, 10.0, "friction_rate = reference: the Coulomb "
+                                     "term compensated as C tanh(r'/v_s); a v_s wider than the model's v_coulomb "
+                                     "spreads the torque step at each reversal of the reference over a longer "
+                                     "time (less voltage above 5 Hz); 0 = the model's v_coulomb")  # fmt: skip
 
 
 def observer_gain(ad: np.ndarray, omega_o: float, ts: float) -> np.ndarray:
@@ -340,7 +345,7 @@ def step(P, S, t, y, r, fb, cmd, diag):
             fric = S[i, KF]
             if P[i, FREF] > 0.5:  # friction (41), (45) at the reference rate: smooth, noise-free
                 vr = r[i, 1]
-                fric = -(P[i, COUL] * math.tanh(vr * P[i, INV_VC]) + P[i, VISC] * vr)
+                fric = -(P[i, COUL] * math.tanh(vr * P[i, INV_VS]) + P[i, VISC] * vr)
             comp = -(P[i, C_GRAV] * S[i, KG] + P[i, C_FRIC] * fric + P[i, C_COUP] * S[i, KC])
             comp -= P[i, C_DIST] * S[i, DH]
         else:
@@ -415,6 +420,8 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
         p[MGAIN], p[MSIGN], p[MORD] = nom.motor_gain[i], 1.0 if nom.prop_signed[i] else 0.0, nom.motor_order[i]
         p[CINT] = 1.0 if cfg.integrator == "conditional" else 0.0
         p[FREF] = 1.0 if cfg.friction_rate == "reference" else 0.0
+        vs = cfg.friction_smoothing[i]
+        p[INV_VS] = 1.0 / vs if vs > 0.0 else 1.0 / nom.v_coulomb
         p[C_DIST] = cfg.disturbance_gain[i]
         tcf = cfg.command_filter_tc[i]
         p[CMD_F] = math.exp(-ts / tcf) if tcf > 0.0 else 0.0

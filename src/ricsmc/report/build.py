@@ -449,7 +449,8 @@ def _study_page(
     levels = " / ".join(f"±{100 * v:g} %" for v in sorted({e.scenario.uncertainty.level for e in tables.values()}))
     seeds = f"{plan.seeds[0]}..{plan.seeds[-1]}" if n > 1 else str(plan.seeds[0]) if n else "none"
     verdicts = [r["verdict"] for r in claims]
-    blocks = [
+    blocks = _headline(plan, claims, fair)
+    blocks += [
         "<h2>How to read this report</h2><ul>"
         f"<li>Every verdict is computed over {n} seeded runs per scenario and controller (seeds {seeds}, the same "
         f"seeds for both controllers of a configuration: the runs are paired; random parametric uncertainty of "
@@ -472,7 +473,8 @@ def _study_page(
         + f"<li>Logs: detailed runs every {plan.log_every} periods, zoom logs at the full rate, ensemble logs at "
         f"{plan.band_hz:g} Hz; metrics always use every period. Durations scaled by {plan.duration_scale:g}. Built "
         f"from the files alone ({where}/{PLAN_FILE}); `ricsmc report` rebuilds it.</li>"
-        f"<li>Verdicts overall: {_verdict_counts(claims)} ({len(verdicts)} rows, claims.csv).</li></ul>",
+        f"<li>{len(verdicts)} claim rows in all (claims.csv); the counts are per configuration, never pooled: a "
+        "paper-literal configuration and a tuned one answer different questions.</li></ul>",
     ]
     for sec in plan.sections:
         sec_claims = [r for r in claims if r["section"] == sec.name]
@@ -483,13 +485,13 @@ def _study_page(
                  *sec.notes]  # fmt: skip
         blocks.append("<ul>" + "".join(f"<li>{H.esc(i)}</li>" for i in items) + "</ul>")
         blocks.append("<h3>Claims over seeds</h3>")
-        for cfg in sec.configs:
+        for cfg in sec.configs:  # one table per configuration, its counts as its caption
             part = [r for r in sec_claims if r["configuration"] == cfg]
-            line = f"<p><b>{H.esc(cfg)}</b>: {H.esc(_verdict_counts(part))}"
+            comparative = [r for r in part if r["key"] not in _ABSOLUTE]
+            line = f"<h4>{H.esc(cfg)}: {H.esc(_verdict_counts(comparative))}</h4>"
             for caveat in _caveats(part):
-                line += f"<br><span class='note'>{H.esc(caveat)}</span>"
-            blocks.append(line + "</p>")
-        blocks.append(H.claims_table([r for r in sec_claims if r["key"] not in _ABSOLUTE]))
+                line += f"<p class='note'>{H.esc(caveat)}</p>"
+            blocks += [line, H.claims_table(comparative)]
         blocks.append("<h3>Absolute claim: tracking over the range, robust stability</h3>")
         blocks.append(H.claims_table([r for r in sec_claims if r["key"] == "robust"]))
         blocks += _vertex_claim_blocks([r for r in sec_claims if r["key"] == "robust_vertices"])
@@ -527,6 +529,46 @@ def _study_page(
         H.scenarios_block(scenarios),
     ]
     return blocks
+
+
+def _claim_names(rows: Sequence[Mapping[str, Any]]) -> str:
+    names = [f"{r['key']} {r['axis']} ({r['scenario']})" for r in rows]
+    return ", ".join(names) if names else "none"
+
+
+def _headline(plan: StudyPlan, claims: Sequence[Mapping[str, Any]], fair: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The first screen: per section and configuration, what the RIC-ISMC wins and loses against the DOB-SMC
+    over the seeds, whether each law tracks (the absolute claim, over draws and at the vertices), and where the
+    baseline is the more robust one at the worst vertex. The method follows it."""
+    e = H.esc
+    items = []
+    for sec in plan.sections:
+        for cfg, (ric, dob) in sec.configs.items():
+            part = [r for r in claims if r["section"] == sec.name and r["configuration"] == cfg]
+            comp = [r for r in part if r["key"] not in _ABSOLUTE]
+            won = [r for r in comp if r["verdict"] == "yes"]
+            lost = [r for r in comp if r["verdict"] == "no"]
+            text = (f"<b>{e(sec.title)}, {e(cfg)}</b> ({e(ric)} vs {e(dob)}; {e(_verdict_counts(comp))}): the "
+                    f"RIC-ISMC is better on {e(_claim_names(won))}; the DOB-SMC on {e(_claim_names(lost))}.")
+            tracks = []
+            for r in part:
+                if r["key"] == "robust":
+                    who = ric if "RIC-ISMC" in str(r["claim"]) else dob
+                    share = float(r["median_ric"] if "RIC-ISMC" in str(r["claim"]) else r["median_dob"])
+                    tracks.append(f"{who} tracks {r['axis']} on {100 * share:.0f} % of the seeds ({r['scenario']})")
+                elif r["key"] == "robust_vertices":
+                    n = int(r["n"])
+                    tracks.append(f"at the vertices {ric} tracks {r['axis']} on {int(r['n_track_ric'])} / {n}, "
+                                  f"{dob} on {int(r['n_track_dob'])} / {n}")  # fmt: skip
+            if tracks:
+                text += " " + e("; ".join(tracks)) + "."
+            rows = [r for r in fair if r["section"] == sec.name and r["configuration"] == cfg]
+            if rows:
+                text += " " + " ".join(e(t) for t in fair_summary(rows, ric, dob))
+            items.append(f"<li>{text}</li>")
+    if not items:
+        return []
+    return ["<h2 id='headline'>The result</h2><ul class='headline'>" + "".join(items) + "</ul>"]
 
 
 def _vertex_claim_blocks(rows: Sequence[Mapping[str, Any]]) -> list[str]:

@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from ..._config import ConfigError
 from .. import mf624_map as R
 from . import Backend, BackendError
 
@@ -202,11 +201,6 @@ class Mf624Backend(Backend):
 
     def counters(self) -> dict[str, Any]:
         return {"counts": list(self.acc)}
-
-
-def _check(cfg: Any) -> None:
-    if not cfg.mf624.dac_channels:
-        raise ConfigError("realtime.mf624.dac_channels must name the outputs")
 
 
 BACKEND = Mf624Backend
