@@ -69,6 +69,59 @@ def test_a_scheduler_address_runs_without_a_default_client(short_paper):
     _same_table(seq, res)
 
 
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_a_cluster_of_separate_dask_processes_gives_the_local_table_bit_for_bit(short_paper, tmp_path):
+    """Oracle: second implementation (the local pool's table) on the path a cluster user takes (issue 15): a
+    scheduler and two workers started apart from the client, by ``dask scheduler`` and ``dask worker`` on
+    loopback, and ``ricsmc mc --scheduler tcp://...`` against them, the same table bit for bit as
+    ``--workers 2``."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    pytest.importorskip("distributed")
+    dask_cli = str(Path(sys.executable).parent / "dask")
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    procs = [subprocess.Popen([dask_cli, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]  # fmt: skip
+    try:
+        time.sleep(2.0)
+        procs.append(subprocess.Popen([dask_cli, "worker", addr, "--nworkers", "2", "--nthreads", "1",
+                                       "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                      env=env))  # fmt: skip
+        import distributed
+
+        with distributed.Client(addr, timeout=60) as c:
+            c.wait_for_workers(2, timeout=120)
+        args = ["mc", "nominal", "--runs", "4", "--set", "duration=2"]
+        res_d = runner.invoke(app, [*args, "--scheduler", addr, "--out", str(tmp_path / "d")])
+        assert res_d.exit_code == 0, res_d.output
+        res_l = runner.invoke(app, [*args, "--workers", "2", "--out", str(tmp_path / "l")])
+        assert res_l.exit_code == 0, res_l.output
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            try:
+                p.wait(20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    d = EnsembleResult.read_parquet(tmp_path / "d" / "runs.parquet")
+    loc = EnsembleResult.read_parquet(tmp_path / "l" / "runs.parquet")
+    assert d.backend.startswith("dask") and not loc.backend.startswith("dask")
+    _same_table(loc, d)
+
+
 def _stiff_motor():
     """Open loop u1 = 0.5 from rest at Ts = 0.1 s, one RK4 step per period, nominal main motor lag
     T1 = 36 ms drawn within +-30 %: h / T1 in [2.14, 3.97] straddles RK4's real stability limit 2.785."""
