@@ -169,6 +169,26 @@ def test_report_from_the_files_of_a_study_matches_the_study_and_does_not_simulat
     assert np.allclose(np.diff(z.t), 0.001) and ("tbal", "ric-ismc-tuned") in zoom
 
 
+def test_the_headline_is_in_the_first_viewport_of_a_1280x800_browser(tmp_path) -> None:
+    """Oracle: the page as headless Chromium lays it out (tests/_browser.py), not the HTML text: at a window of
+    1280 x 800 the headline's heading and its first configuration lie wholly inside the first viewport, above
+    the method ("How to read this report"). Skipped where no browser is installed (CI installs Debian's)."""
+    from _browser import browser, geometry, screenshot
+
+    if browser() is None:
+        pytest.skip("no chromium on this machine (.ci/run installs Debian's chromium package)")
+    from ricsmc.report.study import run_paper_study
+
+    study = tmp_path / "study"
+    run_paper_study(study, seeds=2, workers=1, sections=[_section(tmp_path, stiff=False)], map_quick=True)
+    g = geometry(study / "report.html", ["headline"])
+    assert g is not None and g["viewport"]["width"] == 1280
+    h = g["headline"]
+    assert 0 <= h["top"] < h["bottom"] <= h["first_item_bottom"] <= g["viewport"]["height"], g
+    png = screenshot(study / "report.html", tmp_path / "first_screen.png")
+    assert png is not None and png.stat().st_size > 10_000
+
+
 def test_a_study_folder_is_resumed_with_the_same_plan_and_refused_with_another(tmp_path, monkeypatch) -> None:
     """Oracle: the documented resume rule. The same plan reuses every file (the simulator raises the second
     time); another seed count is refused naming the field; force replaces the study."""

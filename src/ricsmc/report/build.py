@@ -532,7 +532,7 @@ def _study_page(
 
 
 def _claim_names(rows: Sequence[Mapping[str, Any]]) -> str:
-    names = [f"{r['key']} {r['axis']} ({r['scenario']})" for r in rows]
+    names = dict.fromkeys(f"{r['metric']} {r['axis']} ({r['scenario']})" for r in rows)
     return ", ".join(names) if names else "none"
 
 
@@ -548,15 +548,24 @@ def _headline(plan: StudyPlan, claims: Sequence[Mapping[str, Any]], fair: Sequen
             comp = [r for r in part if r["key"] not in _ABSOLUTE]
             won = [r for r in comp if r["verdict"] == "yes"]
             lost = [r for r in comp if r["verdict"] == "no"]
-            text = (f"<b>{e(sec.title)}, {e(cfg)}</b> ({e(ric)} vs {e(dob)}; {e(_verdict_counts(comp))}): the "
-                    f"RIC-ISMC is better on {e(_claim_names(won))}; the DOB-SMC on {e(_claim_names(lost))}.")
+            text = (
+                f"<b>{e(sec.title)}, {e(cfg)}</b> ({e(ric)} vs {e(dob)}; {e(_verdict_counts(comp))}): the "
+                f"RIC-ISMC is better on {e(_claim_names(won))}; the DOB-SMC on {e(_claim_names(lost))}."
+            )
             tracks = []
+            shares: dict[str, dict[str, list[str]]] = {}
             for r in part:
                 if r["key"] == "robust":
                     who = ric if "RIC-ISMC" in str(r["claim"]) else dob
                     share = float(r["median_ric"] if "RIC-ISMC" in str(r["claim"]) else r["median_dob"])
-                    tracks.append(f"{who} tracks {r['axis']} on {100 * share:.0f} % of the seeds ({r['scenario']})")
-                elif r["key"] == "robust_vertices":
+                    shares.setdefault(str(r["scenario"]), {}).setdefault(who, []).append(
+                        f"{r['axis']} {100 * share:.0f} %"
+                    )
+            for scen, by in shares.items():
+                per_law = ", ".join(f"{w} {' '.join(v)}" for w, v in by.items())
+                tracks.append(f"tracks on the seeds of {scen}: {per_law}")
+            for r in part:
+                if r["key"] == "robust_vertices":
                     n = int(r["n"])
                     tracks.append(f"at the vertices {ric} tracks {r['axis']} on {int(r['n_track_ric'])} / {n}, "
                                   f"{dob} on {int(r['n_track_dob'])} / {n}")  # fmt: skip
