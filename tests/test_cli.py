@@ -111,7 +111,7 @@ def test_paper_command_writes_the_study_and_shows_units_and_intervals(tmp_path, 
         assert (out / f).is_file(), f
     with (out / "metrics.csv").open() as fh:
         assert next(csv.reader(fh))[: len(METRIC_COLUMNS)] == list(METRIC_COLUMNS)
-    assert "max|e| [rad]" in res.output and "IAE [rad s]" in res.output
+    assert "max|e| [deg]" in res.output and "IAE [deg·s]" in res.output
     assert "claims over seeds" in res.output and "Wilson" in res.output and "wall time: run phase" in res.output
     log = (out / "run.log").read_text()
     assert "start trms-hover / dob-smc-retuned" in log and "study finished" in log

@@ -359,7 +359,7 @@ def test_cli_mc_prints_percentiles_and_writes_the_table(tmp_path):
     args = ["mc", "nominal", "--runs", "3", "--workers", "1", "--set", "duration=0.2", "--out", str(tmp_path)]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
-    assert "psi p50" in res.output and "IAE [rad s]" in res.output and "failure rate 0.00 %" in res.output
+    assert "psi p50" in res.output and "IAE [deg·s]" in res.output and "failure rate 0.00 %" in res.output
     got = EnsembleResult.read_parquet(tmp_path / "runs.parquet")
     want = simulate_many(load_scenario("nominal", {"duration": 0.2}), seeds=3, workers=1)
     _same_table(got, want)

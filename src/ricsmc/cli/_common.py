@@ -188,20 +188,29 @@ class FitTable(Table):
                 yield Text.from_markup(f"{lead}{head}: ") + Text.from_markup(str(cells[j][i]))
 
 
+def _shown(v: Any, unit: str) -> Any:
+    """``v`` (SI ``unit``) in the unit a person reads: rad -> deg, fraction (unit "1") -> %."""
+    from ..report.html import display_value
+
+    return display_value(v, unit) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+
 def _num(v: Any) -> str:
     if isinstance(v, float):
         return "–" if math.isnan(v) else ("∞" if math.isinf(v) else f"{v:.3g}")
     return str(v)
 
 
+#: (metric, header, SI unit of the metric) of the console's metrics table; shown in the units a person reads
+#: (docs/logs.md, "Units"): angles in deg, fractions in %, inputs in the profile's unit
 _SHOW = (
-    ("max_abs_error", "max|e| [rad]"),
-    ("rms_error", "rms e [rad]"),
-    ("iae", "IAE [rad s]"),
-    ("overshoot", "OS [%]"),
-    ("ss_error", "ss [rad]"),
-    ("control_tv", "TV [MU/s]"),
-    ("sat_fraction", "sat"),
+    ("max_abs_error", "max|e| [deg]", "rad"),
+    ("rms_error", "rms e [deg]", "rad"),
+    ("iae", "IAE [deg·s]", "rad*s"),
+    ("overshoot", "OS [%]", "%"),
+    ("ss_error", "ss [deg]", "rad"),
+    ("control_tv", "TV [MU/s]", "MU/s"),
+    ("sat_fraction", "sat [%]", "1"),
 )
 
 
@@ -212,10 +221,11 @@ def _metrics_table(rows: list[dict[str, Any]], title: str, with_run: bool = Fals
     for _, head in keys:
         table.add_column(head, overflow="fold")
     table.add_column("axis")
-    for _, head in _SHOW:
+    for _, head, _unit in _SHOW:
         table.add_column(escape(head), justify="right")
     for r in rows:
-        table.add_row(*(escape(str(r[k])) for k, _ in keys), str(r["axis"]), *(_num(r.get(k, "")) for k, _ in _SHOW))
+        shown = [_num(_shown(r.get(k, ""), unit)) for k, _, unit in _SHOW]
+        table.add_row(*(escape(str(r[k])) for k, _ in keys), str(r["axis"]), *shown)
     return table
 
 

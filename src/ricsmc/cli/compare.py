@@ -11,7 +11,17 @@ from rich.progress import BarColumn, MofNCompleteColumn, TaskID, TextColumn, Tim
 
 from .._config import ConfigError
 from ..io.paths import OutputError, prepare_out
-from ._common import EXIT_INTERRUPTED, FitTable, _fail, _num, app, console, parse_overrides, progress_bar
+from ._common import (
+    EXIT_INTERRUPTED,
+    FitTable,
+    _fail,
+    _num,
+    _shown,
+    app,
+    console,
+    parse_overrides,
+    progress_bar,
+)
 from .mc import MAX_WORKERS, _int_option
 
 MAX_SEEDS = 100_000
@@ -79,10 +89,10 @@ def compare(
     table.add_column("#", justify="right")
     table.add_column("controller", no_wrap=True)
     unit = sc.profile.input_unit
-    heads = ("IAE total [rad s]", "unfinished", "IAE psi", "IAE phi", f"hf psi [{unit}]", f"hf phi [{unit}]",
-             "loop [us/Ts]")  # fmt: skip
+    heads = ("IAE total [deg·s]", "unfinished", "IAE psi [deg·s]", "IAE phi [deg·s]", f"hf psi [{unit}]",
+             f"hf phi [{unit}]", "loop [us/Ts]")  # fmt: skip
     for head in heads:
-        table.add_column(escape(head), justify="right")  # rich would read "[rad s]" as markup
+        table.add_column(escape(head), justify="right")  # rich would read "[deg·s]" as markup
     by = {(r["controller"], r["axis"]): r for r in res.rows}
     for item in res.ranking:
         c = item["controller"]
@@ -90,10 +100,10 @@ def compare(
         table.add_row(
             str(item["rank"]),
             escape(c),
-            _num(item["score"]),
+            _num(_shown(item["score"], "rad*s")),
             f"{item['n_unfinished']}/{item['n_runs']}",
-            _num(p["iae"]),
-            _num(f["iae"]),
+            _num(_shown(p["iae"], "rad*s")),
+            _num(_shown(f["iae"], "rad*s")),
             _num(p["hf_rms"]),
             _num(f["hf_rms"]),
             _num(p[TIME_COLUMN]),

@@ -12,15 +12,16 @@ from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsed
 from rich.table import Table
 
 from .._config import ConfigError
-from ._common import FitTable, _fail, _num, app, console, parse_overrides, progress_bar
+from ._common import FitTable, _fail, _num, _shown, app, console, parse_overrides, progress_bar
 
 MAX_RUNS = 10_000_000
 DEFAULT_RUNS = 100
 DEFAULT_DRAWS = 64  # = ricsmc.sim.ensemble.DEFAULT_DRAWS (not imported at module load: the CLI starts fast)
 MAX_WORKERS = 1024
 #: (metric, header) printed per axis
-SHOWN = (("iae", "IAE [rad s]"), ("max_abs_error", "max|e| [rad]"), ("hf_rms", "hf_rms [MU]"),
-         ("sat_fraction", "sat fraction"))  # fmt: skip
+#: (metric, header, SI unit) printed per axis, in the units a person reads (docs/logs.md, "Units")
+SHOWN = (("iae", "IAE [deg·s]", "rad*s"), ("max_abs_error", "max|e| [deg]", "rad"),
+         ("hf_rms", "hf_rms [MU]", "MU"), ("sat_fraction", "sat [%]", "1"))  # fmt: skip
 RUNS_HELP = (f"number of runs, 1..{MAX_RUNS} (default {DEFAULT_RUNS}); with --design lhs|random the number of "
              f"draws (default {DEFAULT_DRAWS})")  # fmt: skip
 DESIGN_HELP = ("vertices | lhs | random: every row of a design over the box +-uncertainty.level, once per noise "
@@ -200,10 +201,10 @@ def _print_percentiles(res: Any, scenario: str, name: str) -> None:
         table.add_column(f"{axis} p5", justify="right")
         table.add_column(f"{axis} p50", justify="right")
         table.add_column(f"{axis} p95", justify="right")
-    for key, head in SHOWN:
+    for key, head, unit in SHOWN:
         cells = []
         for axis in ("psi", "phi"):
-            cells += [_num(v) for v in res.percentiles(key, axis).values()]
+            cells += [_num(_shown(v, unit)) for v in res.percentiles(key, axis).values()]
         table.add_row(escape(head), *cells)
     console.print(table)
 
