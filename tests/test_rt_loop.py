@@ -205,14 +205,18 @@ def test_realtime_config_errors_name_the_field(over, text):
 
 
 def test_the_watchdog_limit_is_the_backends_unless_periods_are_given():
-    """Oracle: the documented rule (docs/realtime.md): the twin and UDP backends use realtime.watchdog_ms (a
-    desktop's or a VM's default, 50 ms), the MF624 the rig's strict realtime.mf624.watchdog_ms (5 ms), and
-    realtime.watchdog_periods > 0 overrides both with that many sample times."""
+    """Oracle: the documented rule (docs/realtime.md): no period completed for one sample time plus the
+    backend's allowance: realtime.watchdog_ms for the twin and UDP backends (a desktop's or a VM's default,
+    200 ms), the rig's strict realtime.mf624.watchdog_ms (5 ms) for the MF624; realtime.watchdog_periods > 0
+    overrides both with that many sample times."""
     from ricsmc.rt.backends.mf624 import Mf624Backend
 
     cfg = _sc().realtime
-    assert TwinBackend("", cfg).watchdog_limit(cfg, 1e-3) == (0.05, "realtime.watchdog_ms = 50")
-    assert Mf624Backend("", cfg).watchdog_limit(cfg, 1e-3) == (0.005, "realtime.mf624.watchdog_ms = 5")
+    for ts in (1e-3, 0.02):
+        limit, key = TwinBackend("", cfg).watchdog_limit(cfg, ts)
+        assert math.isclose(limit, ts + 0.2) and key == "Ts + realtime.watchdog_ms = 200"
+        limit, key = Mf624Backend("", cfg).watchdog_limit(cfg, ts)
+        assert math.isclose(limit, ts + 0.005) and key == "Ts + realtime.mf624.watchdog_ms = 5"
     strict = load_scenario("nominal", {"realtime": {"watchdog_periods": 3}}).realtime
     for be in (TwinBackend("", strict), Mf624Backend("", strict)):
         limit, key = be.watchdog_limit(strict, 2e-3)

@@ -49,9 +49,9 @@ class Mf624Config:
         estimate=True,
     )
     irc_channels: tuple[int, int] = param((0, 1), "", 0, 3, "IRC counter of the elevation and azimuth encoders")
-    watchdog_ms: float = param(5.0, "ms", 1.0, 10_000.0, "the watchdog on the rig: outputs safe after this long "
-                               "without a completed period (the strict value: a lab PC with an isolated CPU or a "
-                               "PREEMPT_RT kernel holds 1 ms)")  # fmt: skip
+    watchdog_ms: float = param(5.0, "ms", 1.0, 10_000.0, "the watchdog on the rig: outputs safe when no period "
+                               "completed for Ts plus this long (the strict value: a lab PC with an isolated CPU or "
+                               "a PREEMPT_RT kernel holds 1 ms)")  # fmt: skip
     counts_per_rev: tuple[int, int] = param(
         (4096, 4096), "counts/rev", 16, 100_000_000, "quadrature counts per revolution", estimate=True
     )
@@ -111,15 +111,10 @@ class RealtimeConfig:
     cpu: int = param(-1, "", -1, 1023, "CPU to pin the loop to (-1: the last CPU of the process's set)")
     spin_s: float = param(1e-4, "s", 0.0, 0.01, "sleep to this before each deadline, then spin")
     watchdog: bool = param(True, doc="run the watchdog process (not with a simulated clock)")
-    watchdog_ms: float = param(
-        50.0,
-        "ms",
-        1.0,
-        10_000.0,
-        "the watchdog drives the outputs safe after this long "
-        "without a completed period; the default suits a desktop or a virtual machine, whose "
-        "host stalls the vCPU for milliseconds (the MF624 backend uses mf624.watchdog_ms)",
-    )
+    watchdog_ms: float = param(200.0, "ms", 1.0, 10_000.0, "the watchdog drives the outputs safe when no period "
+                               "completed for Ts plus this long; the default suits a desktop or a virtual machine "
+                               "(a vCPU stalled by its host, Linux's real-time throttling of 50 ms per second); "
+                               "the MF624 backend uses mf624.watchdog_ms")  # fmt: skip
     watchdog_periods: float = param(0.0, "", 0.0, 1000.0, "if > 0 (at least 1): the watchdog's limit in sample "
                                     "times instead, for every backend (0: watchdog_ms)")  # fmt: skip
     safe_ramp_s: float = param(1.5, "s", 0.0, 60.0, "safe stop: ramp the main rotor (u1) down over this time "

@@ -66,11 +66,12 @@ class Backend:
         return {"kind": "none"}
 
     def watchdog_limit(self, cfg: Any, ts: float) -> tuple[float, str]:
-        """The watchdog's limit [s] and the key that set it: ``realtime.watchdog_periods`` sample times when it is
-        > 0, else this backend's own (the base: ``realtime.watchdog_ms``, suited to a desktop or a VM)."""
+        """The watchdog's limit [s] (no period completed for that long) and the key that set it:
+        ``realtime.watchdog_periods`` sample times when it is > 0, else one sample time plus this backend's
+        stall allowance (the base: ``realtime.watchdog_ms``, suited to a desktop or a VM)."""
         if cfg.watchdog_periods > 0:
             return cfg.watchdog_periods * ts, f"realtime.watchdog_periods = {cfg.watchdog_periods:g}"
-        return cfg.watchdog_ms * 1e-3, f"realtime.watchdog_ms = {cfg.watchdog_ms:g}"
+        return ts + cfg.watchdog_ms * 1e-3, f"Ts + realtime.watchdog_ms = {cfg.watchdog_ms:g}"
 
     def counters(self) -> dict[str, Any]:
         """Backend statistics for the log's metadata (e.g. UDP packet faults)."""

@@ -185,10 +185,11 @@ class Mf624Backend(Backend):
                 self.maps = None
 
     def watchdog_limit(self, cfg: Any, ts: float) -> tuple[float, str]:
-        """The rig's strict limit ``realtime.mf624.watchdog_ms`` (``realtime.watchdog_periods`` when > 0)."""
+        """The rig's strict limit: one sample time plus ``realtime.mf624.watchdog_ms`` (``realtime.watchdog_periods``
+        sample times when > 0)."""
         if cfg.watchdog_periods > 0:
             return super().watchdog_limit(cfg, ts)
-        return cfg.mf624.watchdog_ms * 1e-3, f"realtime.mf624.watchdog_ms = {cfg.mf624.watchdog_ms:g}"
+        return ts + cfg.mf624.watchdog_ms * 1e-3, f"Ts + realtime.mf624.watchdog_ms = {cfg.mf624.watchdog_ms:g}"
 
     def watchdog_action(self) -> dict[str, Any]:
         return {
