@@ -64,8 +64,11 @@ def _argv(line: str) -> tuple[list[str], bool]:
     return argv, background
 
 
-@pytest.mark.skipif(os.environ.get("RICSMC_README_TEST") != "1", reason="the README script takes 15-25 min on 2 "
-                    "cores (three shortened `paper` studies, the literature baselines, cold kernels): `make readme`")
+@pytest.mark.skipif(
+    os.environ.get("RICSMC_README_TEST") != "1",
+    reason="the README script takes 15-25 min on 2 "
+    "cores (three shortened `paper` studies, the literature baselines, cold kernels): `make readme`",
+)
 def test_every_readme_command_runs_in_order(tmp_path):
     lines = readme_commands()
     assert len(lines) >= 20, lines

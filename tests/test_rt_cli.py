@@ -116,7 +116,8 @@ def test_replay_with_another_law_reports_the_difference(rt_log):
     res = runner.invoke(app, ["replay", str(rt_log), "--controller", "dob-smc-retuned"])
     assert res.exit_code == 0, res.output
     text = " ".join(res.output.split())
-    assert "dob-smc-retuned against the logged ric-ismc-retuned: u1: max |d|" in text
+    assert "dob-smc-retuned against the logged ric-ismc-retuned on the logged measurements: u1: max |d|" in text
+    assert "does not reproduce" not in text  # another law is a comparison, not a failed replay
 
 
 def test_validate_fits_the_same_twin_exactly_and_a_perturbed_one_not(tmp_path):

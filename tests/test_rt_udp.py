@@ -223,3 +223,26 @@ def test_the_server_keeps_serving_through_malformed_datagrams_and_stops_within_a
             proc.kill()
         peer.close()
         other.close()
+
+
+def test_stats_fit_one_datagram_and_a_fault_mix_that_sends_nothing_is_refused():
+    """Oracle: the UDP datagram limit (65,507 bytes on IPv4) and the protocol's hold rule. A STATS reply of a long
+    faulty session (100,000 held ages) is cut to the newest ages that fit, with their total; loss + reorder +
+    spike = 1 would hold every packet for a later one that is never sent, so it is refused. Observed before the
+    fix: ``OSError: [Errno 90] Message too long`` killed the server after about 12 s at --reorder 0.5."""
+    import json
+
+    from ricsmc.rt.server import MAX_STATS_BYTES, Faults, TwinServer
+    from ricsmc.sim.simulator import prepare
+
+    with pytest.raises(ValueError, match="must be below 1"):
+        Faults(reorder=1.0).check()
+    srv = TwinServer(prepare(load_scenario("nominal"), "open-loop", 0), port=0)
+    try:
+        srv.counters["held_ages_s"] = [0.0012345] * 100_000
+        raw = srv._stats_payload()
+        d = json.loads(raw)
+        assert len(raw) <= MAX_STATS_BYTES < 65_507
+        assert d["held_ages_total"] == 100_000 and 0 < len(d["held_ages_s"]) < 100_000
+    finally:
+        srv.close()

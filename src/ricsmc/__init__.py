@@ -1,4 +1,4 @@
-"""ricsmc: RIC-based integral sliding mode control, rotorcraft twins (Humosoft CE 150, Feedback TRMS).
+"""ricsmc: RIC-based integral sliding mode control, rotorcraft twins (Humusoft CE 150, Feedback TRMS).
 
 Public surface (stable across refactors; see CHANGELOG.md for aliases)::
 

@@ -19,7 +19,7 @@ from .._config import ConfigError, short_repr
 
 app = typer.Typer(
     name="ricsmc",
-    help="RIC-based integral sliding mode control on a Humosoft CE 150 digital twin.\n\n"
+    help="RIC-based integral sliding mode control on a Humusoft CE 150 digital twin.\n\n"
     "Exit codes: 0 finished (status ok or degraded), 1 the log could not be written or a replay differs, "
     "2 bad input or a diverged run, 130 interrupted (SIGINT), 143 stopped by SIGTERM (rt).",
     no_args_is_help=True,
@@ -47,7 +47,7 @@ def _main(
         False, "--version", help="Print the version and exit.", is_eager=True, callback=_version
     ),
 ) -> None:
-    """RIC-based integral sliding mode control on a Humosoft CE 150 digital twin."""
+    """RIC-based integral sliding mode control on a Humusoft CE 150 digital twin."""
 
 
 _SUFFIX = {"parquet": "parquet", "csv": "csv", "mat": "mat"}

@@ -68,13 +68,14 @@ def replay(
         console.print(f"note: {escape(note)}", highlight=False, soft_wrap=True)
     for warning in report.warnings:
         err_console.print(f"[bold yellow]warning:[/bold yellow] {escape(warning)}", highlight=False, soft_wrap=True)
+    if report.other_law:  # another law on the same measurements: the difference is the finding, not a failure
+        console.print(f"{escape(str(log))}: {escape(report.controller)} against the logged "
+                      f"{escape(report.logged_controller)} on the logged measurements: "
+                      f"{escape(report.difference_summary())}", highlight=False, soft_wrap=True)  # fmt: skip
+        return
     what = "commands from the measurements" if measurements else "simulation"
     colour = "green" if report.ok else "red"
     console.print(f"{escape(str(log))}: {what} [{colour}]{escape(report.summary())}[/{colour}]", highlight=False,
                   soft_wrap=True)  # fmt: skip
-    if report.other_law:  # another law on the same measurements: the difference is the finding
-        console.print(f"{escape(report.controller)} against the logged {escape(report.logged_controller)}: "
-                      f"{escape(report.difference_summary())}", highlight=False, soft_wrap=True)  # fmt: skip
-        return
     if not report.ok:
         raise typer.Exit(code=1)

@@ -78,7 +78,10 @@ def read_plant_file(path: str | Path) -> dict[str, Any]:
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"--plant: plant file {str(p)!r} does not exist or is not a regular file")
-    data = read_toml(p)
+    try:
+        data = read_toml(p)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("scenario file", "plant file", 1)) from None
     table = data.get("plant")
     if not isinstance(table, dict):
         raise ConfigError(f"plant file {str(p)!r} has no [plant] table")

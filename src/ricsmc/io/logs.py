@@ -31,6 +31,7 @@ import hashlib
 import json
 import math
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -252,12 +253,14 @@ def _check_schema(path: Path, cols: dict[str, np.ndarray], meta: Any) -> None:
     for name, v in cols.items():
         v = np.asarray(v)
         if v.ndim != 1 or v.dtype.kind not in "biuf":
-            raise LogReadError(f"{path}: column {name} holds {v.dtype} values of {v.ndim} dimension(s); a log "
-                               f"column is one number per row")  # fmt: skip
+            what = "non-numeric values (text or lists)" if v.dtype.kind in "OUS" else f"{v.dtype} values"
+            raise LogReadError(f"{path}: column {name} holds {what}; a log column is one number per row")
         if n is None:
             n = v.shape[0]
         elif v.shape[0] != n:
             raise LogReadError(f"{path}: column {name} has {v.shape[0]} rows, the first column {n}")
+    if not n:
+        raise LogReadError(f"{path}: holds no rows")
 
 
 def _read_any(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -286,7 +289,9 @@ def _read_any(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
                 raw[key] = value
                 line = fh.readline()
             names = line.strip().split(",")
-            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+            with warnings.catch_warnings():  # an empty body: "holds no rows" below, not numpy's warning
+                warnings.simplefilter("ignore", UserWarning)
+                data = np.loadtxt(fh, delimiter=",", ndmin=2)
         meta = _parse_meta(raw)
         if data.size == 0:
             data = np.zeros((0, len(names)))

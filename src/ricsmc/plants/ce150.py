@@ -1,6 +1,6 @@
-"""Plant profile ``ce150``: the Humosoft CE 150 helicopter twin (parameters, kernel, equilibria).
+"""Plant profile ``ce150``: the Humusoft CE 150 helicopter twin (parameters, kernel, equilibria).
 
-Defaults are the S1 values of ``shared/ce150/model_facts.md`` (Humosoft educational manual, via a public Brno
+Defaults are the S1 values of ``shared/ce150/model_facts.md`` (Humusoft educational manual, via a public Brno
 student project); fields flagged ``estimate=True`` have no public source and are configuration.
 
 Angles inside the kernel follow model_facts §2: ``psi`` is measured from the downward vertical (psi = pi/2 is
@@ -60,7 +60,7 @@ MAX_MOTOR = 1e3  # MU: motor speeds beyond this mean the integration has diverge
 
 @dataclass(frozen=True)
 class CE150Params:
-    """Physical parameters of the Humosoft CE 150 (TOML table ``[plant]``, ``profile = "ce150"``)."""
+    """Physical parameters of the Humusoft CE 150 (TOML table ``[plant]``, ``profile = "ce150"``)."""
 
     profile: str = param("ce150", doc="plant profile (ricsmc.plants)", choices=("ce150",))
     a_psi: float = param(0.00437, "kg*m^2", 1e-5, 1.0, "elevation moment of inertia (S1)", open_lo=True)
@@ -439,7 +439,7 @@ WORST_CASE_SIGNS = {
 
 PROFILE = PlantProfile(
     name="ce150",
-    summary="Humosoft CE 150 helicopter (paper (39)-(49), S1 parameters)",
+    summary="Humusoft CE 150 helicopter (paper (39)-(49), S1 parameters)",
     params_type=CE150Params,
     kernel_module=__name__,
     nx=NX,

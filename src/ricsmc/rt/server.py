@@ -40,6 +40,7 @@ __all__ = ["Faults", "TwinServer", "check_loopback"]
 #: payload bytes each client-sent type needs after the header (a reply type sent to the server is ignored)
 PAYLOAD = {P.HELLO: 0, P.CMD: P.CMD_FMT.size, P.SAFE: 0, P.STATS: 0, P.BYE: 0, P.ACK: 0, P.MEAS: 0}
 MAX_REJECT_LINES = 20
+MAX_STATS_BYTES = 60_000  # below the 65,507-byte limit of a UDP datagram on IPv4
 
 
 def check_loopback(host: str, what: str = "host") -> str:
@@ -70,8 +71,11 @@ class Faults:
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"--{name} must be in [0, 1], got {v:g}")
-        if self.loss + self.reorder + self.spike > 1.0:
-            raise ValueError("--loss + --reorder + --spike must be at most 1")
+        if self.loss + self.reorder + self.spike >= 1.0:
+            raise ValueError(
+                "--loss + --reorder + --spike must be below 1 (a held packet waits for a later one that "
+                f"is sent), got {self.loss + self.reorder + self.spike:g}"
+            )
         if not 0.0 <= self.spike_s <= 10.0:
             raise ValueError(f"--spike-ms must be in [0, 10000] ms, got {1e3 * self.spike_s:g}")
 
@@ -139,6 +143,27 @@ class TwinServer:
             print(f"twin-server: ignored a datagram from {addr[0]}:{addr[1]}: {why}{tail}", file=sys.stderr,
                   flush=True)  # fmt: skip
 
+    def _reply(self, pkt: bytes, addr: tuple[str, int]) -> None:
+        """Send a reply; a send that fails (a peer gone, a datagram too large) is counted, never fatal."""
+        try:
+            self.sock.sendto(pkt, addr)
+        except OSError as exc:
+            self._reject(addr, f"the reply could not be sent ({exc.strerror or exc})")
+
+    def _stats_payload(self) -> bytes:
+        """The counters as JSON for one datagram: the newest ``held_ages_s`` entries that fit (the complete list
+        is in the final line printed on exit), ``held_ages_total`` the number recorded."""
+        c = dict(self.counters)
+        ages = c.get("held_ages_s", [])
+        c["held_ages_total"] = len(ages)
+        keep = len(ages)
+        while True:
+            c["held_ages_s"] = ages[len(ages) - keep :] if keep else []
+            raw = json.dumps(c).encode()
+            if len(raw) <= MAX_STATS_BYTES or keep == 0:
+                return raw
+            keep //= 2
+
     def _handle(self, data: bytes, addr: tuple[str, int]) -> None:
         if len(data) < P.HEADER.size:
             self._reject(addr, f"{len(data)} bytes, shorter than the {P.HEADER.size}-byte header")
@@ -160,7 +185,7 @@ class TwinServer:
             self.counters["sessions"] += 1
             self.client = addr
             nx = self.run.scenario.profile.nx
-            self.sock.sendto(P.header(P.ACK, 0, time.time_ns()) + P.ACK_FMT.pack(self.ts, nx), addr)
+            self._reply(P.header(P.ACK, 0, time.time_ns()) + P.ACK_FMT.pack(self.ts, nx), addr)
         elif kind == P.CMD and addr == self.client and not self.safe:
             u1, u2, u3, _ack = P.CMD_FMT.unpack_from(data, P.HEADER.size)
             if not (math.isfinite(u1) and math.isfinite(u2) and math.isfinite(u3)):
@@ -175,14 +200,14 @@ class TwinServer:
             if not self.counters["safe_at_ns"]:
                 self.counters["safe_at_ns"] = time.monotonic_ns()
         elif kind == P.STATS:
-            self.sock.sendto(P.header(P.STATS, 0, time.time_ns()) + json.dumps(self.counters).encode(), addr)
+            self._reply(P.header(P.STATS, 0, time.time_ns()) + self._stats_payload(), addr)
         elif kind == P.BYE and addr == self.client:
             for item in self.held:  # what it still holds goes now, then the counters
                 if item[2]:
                     self.counters["reordered"] += 1
                 self._release(item[1])
             self.held = []
-            self.sock.sendto(P.header(P.STATS, 0, time.time_ns()) + json.dumps(self.counters).encode(), addr)
+            self._reply(P.header(P.STATS, 0, time.time_ns()) + self._stats_payload(), addr)
             self.client = None
             self.u[:] = 0.0
 
