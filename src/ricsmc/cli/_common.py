@@ -86,6 +86,11 @@ def parse_overrides(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
+def _cannot(verb: str, path: object, exc: Exception) -> str:
+    """``cannot VERB PATH: problem``, naming the path once when the error already names it (LogReadError)."""
+    return f"cannot {verb}: {exc}" if str(path) in str(exc) else f"cannot {verb} {path}: {exc}"
+
+
 def _fail(msg: str, code: int = 2) -> typer.Exit:
     """Print ``error: msg`` in red on stderr (``interrupted: msg`` for exit 130; not wrapped: one line per line
     of ``msg``); returns the exit to raise."""

@@ -9,7 +9,7 @@ import typer
 from rich.markup import escape
 
 from .._config import ConfigError
-from ._common import EXIT_INTERRUPTED, _fail, app, console, err_console
+from ._common import EXIT_INTERRUPTED, _cannot, _fail, app, console, err_console
 
 
 @app.command()
@@ -61,7 +61,7 @@ def replay(
                 raise ConfigError("--scenario applies to --measurements (or --controller) only")
             report = replay_log(log)
     except (ConfigError, ValueError, OSError, KeyError) as exc:
-        raise _fail(f"cannot replay: {exc}" if str(log) in str(exc) else f"cannot replay {log}: {exc}") from None
+        raise _fail(_cannot("replay", log, exc)) from None
     except KeyboardInterrupt:
         raise _fail("replay stopped", EXIT_INTERRUPTED) from None
     for note in report.notes:

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from ._common import FitTable, _fail, app, console
+from ._common import FitTable, _cannot, _fail, app, console
 
 
 @app.command()
@@ -50,7 +50,7 @@ def validate(
         rep = validate_log(log, folder / f"{stem}__validate.png", disturbances, window)
         (folder / f"{stem}__validate.json").write_text(json.dumps(rep.to_dict(), indent=1))
     except (ValueError, OSError, KeyError) as exc:
-        raise _fail(f"cannot validate: {exc}" if str(log) in str(exc) else f"cannot validate {log}: {exc}") from None
+        raise _fail(_cannot("validate", log, exc)) from None
     table = FitTable(title=f"twin against {escape(log.name)} ({rep.rows} rows)")
     for head in ("channel", "NRMSE", "max |e| [deg]", "fit [%]"):
         table.add_column(escape(head), justify="right")  # rich would read "[deg]" as markup
