@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test readme lint bench clean
+.PHONY: demo test readme lint bench mutate clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -20,6 +20,10 @@ test: $(STAMP)
 
 readme: $(STAMP)  # every command line of the README, in order, shortened (tests/test_readme.py; 15-25 min)
 	RICSMC_README_TEST=1 $(BIN)/python -m pytest -q -s tests/test_readme.py
+
+# mutation score with Cosmic Ray (tools/mutation_score.py; hours for `all`): make mutate MODULE=metrics BUDGET=1800
+mutate: $(STAMP)
+	$(BIN)/python tools/mutation_score.py $(or $(MODULE),all) --budget $(or $(BUDGET),1800)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests tools benchmarks

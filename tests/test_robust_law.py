@@ -113,6 +113,31 @@ def test_friction_smoothing_spreads_the_coulomb_term_of_the_reference_compensati
         assert abs(want) > 1e-3 * NOM.coulomb[i]
 
 
+def test_friction_feedback_evaluates_the_compensation_at_the_demanded_rate():
+    """Oracle: the definition. With friction_feedback = k_f the friction compensation is f(v_d), f(v) =
+    C tanh(v/v_s) + B v, at the demanded rate v_d = v_r - k_f (q_hat - r) instead of v_r: against k_f = 0 the
+    torque differs by f(v_d) - f(v_r) per axis, q_hat the observer's angle after its update. The errors are
+    chosen of opposite signs so that a sign flip of k_f or of the error would change the torque's sign."""
+    vr, err, kf, vs = (0.01, -0.02), (0.02, -0.03), (1.3, 0.6), (0.05, 0.04)
+    taus, qh = {}, {}
+    for k in ((0.0, 0.0), kf):
+        P, S = _design(friction_rate="reference", friction_smoothing=vs, friction_feedback=k)
+        S[:, aw.QH] = err
+        _, diag = _step(P, S, err, _ref(dq=vr))
+        taus[k], qh[k] = diag[:, D_TAU].copy(), S[:, aw.QH].copy()
+    assert np.array_equal(qh[kf], qh[(0.0, 0.0)])
+
+    def f(i, v):
+        return NOM.coulomb[i] * math.tanh(v / vs[i]) + NOM.viscous[i] * v
+
+    for i in range(2):
+        vd = vr[i] - kf[i] * qh[kf][i]
+        want = f(i, vd) - f(i, vr[i])
+        # the compensation enters the torque with the sign that opposes the modelled friction: tau += f
+        assert taus[kf][i] - taus[(0.0, 0.0)][i] == pytest.approx(want, rel=1e-9)
+        assert abs(want) > 0.1 * NOM.coulomb[i]
+
+
 def test_disturbance_feed_forward_subtracts_the_observers_estimate():
     """Oracle: the definition. disturbance_gain g_d adds -g_d d_hat to the torque demand of each axis (a flipped
     sign or a dropped term changes the difference)."""

@@ -55,6 +55,7 @@ SPACES = {
         ("reaction_filter_tc", None, 0.05, 2.0), ("command_filter_tc", 0, 0.002, 0.1),
         ("command_filter_tc", 1, 0.002, 0.1), ("disturbance_gain", 0, 0.2, 1.0), ("disturbance_gain", 1, 0.2, 1.0),
         ("friction_smoothing", 0, 0.01, 2.0), ("friction_smoothing", 1, 0.01, 2.0),
+        ("friction_feedback", 0, 0.05, 3.0), ("friction_feedback", 1, 0.05, 3.0),
     ],
     "dob-smc": [
         ("Lambda", 0, 0.4, 8.0), ("Lambda", 1, 0.4, 8.0), ("lambda2", 0, 0.05, 3.0), ("lambda2", 1, 0.05, 3.0),
@@ -155,6 +156,7 @@ def main() -> None:
     ap.add_argument("--start", type=Path, help="JSON of keys overriding the preset at the start")
     ap.add_argument("--budget", type=int, default=200)
     ap.add_argument("--sigma", type=float, default=0.15, help="initial CMA-ES step in the unit cube")
+    ap.add_argument("--max-seconds", type=float, default=math.inf, help="stop after the generation that passes it")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     presets = tomllib.loads((resources.files("ricsmc") / "scenarios/controllers.toml").read_text())
@@ -167,7 +169,7 @@ def main() -> None:
     print(f"start J {best[0]:.3f} {best[1]}", flush=True)
     es = cma.CMAEvolutionStrategy(s.z0(), args.sigma, {"popsize": 8, "bounds": [0, 1], "seed": 3, "verbose": -9})
     n, t0 = 0, time.time()
-    while n < args.budget:
+    while n < args.budget and time.time() - t0 < args.max_seconds:
         zs = es.ask()
         js = []
         for z in zs:
@@ -179,7 +181,7 @@ def main() -> None:
                 best = (j, r, c)
                 print(f"{n} {time.time() - t0:.0f}s J {j:.3f} {r}\n{json.dumps(c)}", flush=True)
         es.tell(zs, js)
-    print(f"BEST J {best[0]:.3f} {best[1]}\n{json.dumps(best[2])}")
+    print(f"BEST J {best[0]:.3f} {best[1]} after {n} candidates\n{json.dumps(best[2])}")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"J": best[0], "ratios": best[1], "config": best[2], "evaluations": n}))

@@ -104,7 +104,8 @@ CMD_F = 61  # exp(-Ts/T_cmd): first-order low-pass of the torque demand (0 = non
 AX4 = 62  # 62..64: observer Ad[0..2, 3], the disturbance rate's column (observer_order = 4; else 0)
 LG4 = 65  # observer gain of the disturbance rate (observer_order = 4; else 0)
 INV_VS = 66  # 1/v_s [s/rad]: Coulomb smoothing of the friction compensation at the reference rate
-NP = 67
+FFB = 67  # k_f [1/s]: friction compensated at the demanded rate r' - k_f (q_hat - r)
+NP = 68
 
 # state columns
 VF1 = 0  # velocity filter: filtered angle [rad]
@@ -172,6 +173,10 @@ class RicIsmcAwareConfig:
                                      "term compensated as C tanh(r'/v_s); a v_s wider than the model's v_coulomb "
                                      "spreads the torque step at each reversal of the reference over a longer "
                                      "time (less voltage above 5 Hz); 0 = the model's v_coulomb")  # fmt: skip
+    friction_feedback: Pair = param((0.0, 0.0), "1/s", 0.0, 100.0, "friction_rate = reference: the friction "
+                                    "compensation is evaluated at the demanded rate r' - k_f (q_hat - r) instead of "
+                                    "r', so that near standstill it pushes the axis towards the reference instead "
+                                    "of leaving the Coulomb friction to the slow integral; 0 = r'")  # fmt: skip
 
 
 def observer_gain(ad: np.ndarray, omega_o: float, ts: float) -> np.ndarray:
@@ -343,8 +348,8 @@ def step(P, S, t, y, r, fb, cmd, diag):
             q = S[i, QH]
             rate = S[i, VH]
             fric = S[i, KF]
-            if P[i, FREF] > 0.5:  # friction (41), (45) at the reference rate: smooth, noise-free
-                vr = r[i, 1]
+            if P[i, FREF] > 0.5:  # friction (41), (45) at the demanded rate: smooth, low-noise
+                vr = r[i, 1] - P[i, FFB] * (q - r[i, 0])
                 fric = -(P[i, COUL] * math.tanh(vr * P[i, INV_VS]) + P[i, VISC] * vr)
             comp = -(P[i, C_GRAV] * S[i, KG] + P[i, C_FRIC] * fric + P[i, C_COUP] * S[i, KC])
             comp -= P[i, C_DIST] * S[i, DH]
@@ -422,6 +427,7 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
         p[FREF] = 1.0 if cfg.friction_rate == "reference" else 0.0
         vs = cfg.friction_smoothing[i]
         p[INV_VS] = 1.0 / vs if vs > 0.0 else 1.0 / nom.v_coulomb
+        p[FFB] = cfg.friction_feedback[i]
         p[C_DIST] = cfg.disturbance_gain[i]
         tcf = cfg.command_filter_tc[i]
         p[CMD_F] = math.exp(-ts / tcf) if tcf > 0.0 else 0.0
