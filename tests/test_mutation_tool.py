@@ -23,7 +23,7 @@ TOOL = ROOT / "tools" / "mutation_score.py"
 ORACLES = [f"tests/test_designs.py::{t}" for t in (
     "test_vertex_signs_are_every_sign_pattern_once", "test_lhs_hits_each_stratum_once_per_parameter",
     "test_random_draws_lie_in_the_box_and_repeat_per_seed", "test_design_parameters_defaults_and_errors")]  # fmt: skip
-BLIND = ["tests/test_config.py::test_unknown_key_is_refused"]
+BLIND = ["tests/test_config.py::test_unknown_shipped_scenario_lists_the_shipped_ones"]
 N = 4
 
 pytest.importorskip("cosmic_ray", reason="cosmic-ray is a dev dependency (pip install -e '.[dev]')")
