@@ -9,24 +9,67 @@ Public surface (stable across refactors; see CHANGELOG.md for aliases)::
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ._config import ConfigError
-from .disturbances import WindParams
-from .laws import get_law, law_kinds
-from .linearize import linearize
-from .plants import get_profile, profile_names
-from .plants.ce150 import CE150Params
-from .scenario import Scenario, list_scenarios, load_scenario
-from .sim.ensemble import EnsembleResult, simulate_many
-from .sim.result import SimResult, SimulationError
-from .sim.simulator import Controller, simulate
 
 __version__ = "0.2.0"
 
-#: Alias kept for 0.1 code: the flat controller record is now one record per law kind.
-from .laws.ric_ismc import RicIsmcConfig as ControllerConfig  # noqa: E402
+#: public name -> (module, attribute), imported on first use (PEP 562): ``import ricsmc`` and ``ricsmc --version``
+#: stay cheap, and numba, scipy and python-control load only when a name that needs them is used.
+_LAZY = {
+    "WindParams": ("ricsmc.disturbances", "WindParams"),
+    "get_law": ("ricsmc.laws", "get_law"),
+    "law_kinds": ("ricsmc.laws", "law_kinds"),
+    "linearize": ("ricsmc.linearize", "linearize"),
+    "get_profile": ("ricsmc.plants", "get_profile"),
+    "profile_names": ("ricsmc.plants", "profile_names"),
+    "CE150Params": ("ricsmc.plants.ce150", "CE150Params"),
+    "Scenario": ("ricsmc.scenario", "Scenario"),
+    "list_scenarios": ("ricsmc.scenario", "list_scenarios"),
+    "load_scenario": ("ricsmc.scenario", "load_scenario"),
+    "EnsembleResult": ("ricsmc.sim.ensemble", "EnsembleResult"),
+    "simulate_many": ("ricsmc.sim.ensemble", "simulate_many"),
+    "SimResult": ("ricsmc.sim.result", "SimResult"),
+    "SimulationError": ("ricsmc.sim.result", "SimulationError"),
+    "Controller": ("ricsmc.sim.simulator", "Controller"),
+    "simulate": ("ricsmc.sim.simulator", "simulate"),
+    #: Alias kept for 0.1 code: the flat controller record is now one record per law kind.
+    "ControllerConfig": ("ricsmc.laws.ric_ismc", "RicIsmcConfig"),
+}
+
+if TYPE_CHECKING:
+    from .disturbances import WindParams
+    from .laws import get_law, law_kinds
+    from .laws.ric_ismc import RicIsmcConfig as ControllerConfig
+    from .linearize import linearize
+    from .plants import get_profile, profile_names
+    from .plants.ce150 import CE150Params
+    from .scenario import Scenario, list_scenarios, load_scenario
+    from .sim.ensemble import EnsembleResult, simulate_many
+    from .sim.result import SimResult, SimulationError
+    from .sim.simulator import Controller, simulate
+
+
+def __getattr__(name: str) -> Any:
+    """The public names of ``_LAZY``, imported on first access and then cached in the module; a subpackage or
+    module name (``ricsmc.sim`` after ``import ricsmc``, as when the package imported everything) is imported."""
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+    elif not name.startswith("__") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module 'ricsmc' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 
 def build_controller(name: str, cfg: Any, nominal: Any, ts: float, y0: tuple[float, float] = (0.0, 0.0),
@@ -35,7 +78,9 @@ def build_controller(name: str, cfg: Any, nominal: Any, ts: float, y0: tuple[flo
 
     ``y0`` [rad] and ``u0`` [MU] are the start angles and applied inputs (bumpless start).
     """
-    from .laws import DesignModel
+    from .laws import DesignModel, get_law
+    from .plants import get_profile
+    from .sim.simulator import Controller
 
     law = get_law(cfg.kind, f"controllers.{name}.kind")
     prof = get_profile(nominal.profile)

@@ -7,7 +7,6 @@ from typing import Annotated
 
 import typer
 
-from ..sim.result import FINISHED
 from ._common import _claims_table, _fail, _metrics_table, app, console
 
 
@@ -23,6 +22,7 @@ def report(
     """
     from ..report.build import build_report
     from ..report.inputs import LogError
+    from ..sim.result import FINISHED
 
     dest = logdir if out is None else out
     try:
