@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from ricsmc import ConfigError, load_scenario, simulate, simulate_many
 from ricsmc.cli import app, parse_overrides
 from ricsmc.report import vertices as V
-from ricsmc.sim.designs import design_deltas, design_parameters, vertex_signs
+from ricsmc.sim.designs import design_deltas, design_parameters, vertex_label, vertex_signs
 from ricsmc.sim.ensemble import EnsembleResult
 
 runner = CliRunner()
@@ -39,10 +39,20 @@ def test_vertex_signs_are_every_sign_pattern_once(n):
 
 
 def test_vertex_signs_refuse_an_empty_or_huge_set():
-    """Oracle: the documented range 1..MAX_VERTEX_PARAMETERS (16)."""
+    """Oracle: the documented range 1..MAX_VERTEX_PARAMETERS (16), both ends included."""
     for n in (0, 17):
         with pytest.raises(ConfigError, match=r"1\.\.16 parameters"):
             vertex_signs(n)
+    assert vertex_signs(16).shape == (2**16, 16)  # the upper end is allowed (a mutation survivor, issue 16)
+
+
+def test_vertex_label_is_one_signed_name_per_parameter():
+    """Oracle: the docstring's form, ``name+`` for a positive sign and ``name-`` for a negative one, in the
+    order of the parameters; signs and names of different lengths are an error, not a silently shorter label."""
+    assert vertex_label((1.0, -1.0, 0.3), ("a_psi", "B_psi", "T1")) == "a_psi+ B_psi- T1+"
+    assert vertex_label((-0.3,), ("K",)) == "K-"
+    with pytest.raises(ValueError):
+        vertex_label((1.0, -1.0), ("a_psi", "B_psi", "T1"))
 
 
 @pytest.mark.parametrize("n", [1, 7, 64])
@@ -66,6 +76,11 @@ def test_random_draws_lie_in_the_box_and_repeat_per_seed():
     assert np.array_equal(d, design_deltas("random", TINY, 0.2, 500, seed=3))
     assert not np.array_equal(d, design_deltas("random", TINY, 0.2, 500, seed=4))
     assert not np.array_equal(design_deltas("lhs", TINY, 0.2, 8, seed=3), design_deltas("lhs", TINY, 0.2, 8, seed=4))
+    # random is not a Latin hypercube: 40 independent uniform draws hit each of 40 strata exactly once on both
+    # axes with probability (40!/40^40)^2 < 1e-30 (a mutant that sent "random" to the LHS branch survived)
+    r = design_deltas("random", TINY, 0.2, 40, seed=3)
+    strata = np.floor((r / 0.2 + 1.0) / 2.0 * 40).astype(int)
+    assert any(sorted(strata[:, j]) != list(range(40)) for j in range(2))
 
 
 def test_design_parameters_defaults_and_errors():

@@ -512,3 +512,33 @@ def test_identification_cost_weights_each_experiment_by_its_weight_not_its_lengt
         assert float(part @ part) == pytest.approx(float(wt.sum()) / W, rel=REL)
     # the per-channel NRMSE differ per experiment, so a wrong weighting would show
     assert not np.allclose(want_terms[0] / np.asarray(specs[0][3]), want_terms[1] / np.asarray(specs[1][3]))
+
+
+# ------------------------------------------------------------------------------- survivors of the mutation score
+@pytest.mark.parametrize("fs", [10.0, 10.5, 12.0, 14.9, 100.0])
+def test_hf_filter_exists_exactly_above_twice_the_cutoff_and_is_scipys(fs):
+    """Oracle: scipy.signal.butter (4th order, 5 Hz high-pass, bilinear) and the Nyquist rule of ``hf_sos``: a
+    filter whenever the cut-off is below fs/2 (fs > 10 Hz), None at fs = 10 Hz. Just above 10 Hz the filter
+    must exist (a mutant moving the limit to 15 Hz survived the suite, issue 16)."""
+    from ricsmc.metrics import hf_sos
+
+    sos = hf_sos(1.0 / fs)
+    if fs <= 10.0:
+        assert sos is None
+        return
+    assert sos is not None
+    x = np.random.default_rng(3).standard_normal(400)
+    want = scipy.signal.sosfilt(scipy.signal.butter(4, 5.0, btype="highpass", fs=fs, output="sos"), x)
+    assert np.allclose(scipy.signal.sosfilt(sos, x), want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+def test_steady_state_window_is_the_last_tenth_of_a_short_segment():
+    """Oracle: the module table, ss_error = mean |e| over the last 10 % of each step segment (at least one
+    sample). Two segments of 10 samples: the window is the last sample alone, so the error of the sample before
+    it does not count (a mutant with a 2-sample floor survived the suite, issue 16)."""
+    t = np.arange(20) * 0.01
+    e = np.zeros(20)
+    e[9], e[8], e[18] = 0.02, 0.5, 0.3
+    u = np.full(20, 0.1)
+    m = axis_metrics(t, e, u, -1.0, 1.0, ref=np.zeros(20), step_times=[0.0, 0.1], step_levels=[0.0, 0.0])
+    assert m["ss_error"] == pytest.approx(0.02, rel=1e-12)

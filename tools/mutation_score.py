@@ -182,6 +182,7 @@ def run(modules: list[str], tests: list[str], budget: float, max_mutants: int | 
     from cosmic_ray.testing import run_tests
     from cosmic_ray.work_db import WorkDB, use_db
 
+    out = out.resolve()  # the run changes into the copy
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.monotonic()
     tmp = tempfile.TemporaryDirectory(prefix="ricsmc-cr-")
