@@ -98,7 +98,8 @@ def load_experiment(path: str | Path, profile: str | None = None) -> Experiment:
         k = int(np.argmax(np.abs(steps - dt))) if dt > 0 else 0
         raise _fail(p, f"column t is not uniform: spacing {steps[k]:.6g} s at row {k + 1} against the median "
                        f"{dt:.6g} s (allowed deviation {100 * MAX_JITTER:g} %)")  # fmt: skip
-    scen = meta.get("scenario") if isinstance(meta.get("scenario"), dict) else {}  # absent or corrupted: unused
+    raw_scen = meta.get("scenario")
+    scen: dict[str, Any] = raw_scen if isinstance(raw_scen, dict) else {}  # absent or corrupted: unused
     true_plant = meta.get("true_plant") if isinstance(meta.get("true_plant"), dict) else None
     name = str(scen.get("name") or p.stem.split("__")[0])
     prof_name = profile or meta.get("profile") or (true_plant or {}).get("profile")
