@@ -243,3 +243,14 @@ def test_the_default_plan_has_the_vertex_ensembles_and_a_boxless_scenario_is_ref
     with pytest.raises(ConfigError, match="no uncertainty box"):
         run_study(tmp_path / "s", seeds=1, workers=1, sections=[sec], map_quick=None, loops=False, vertices=True)
     assert not (tmp_path / "s" / "logs" / "study.json").exists()
+
+
+def test_the_summary_says_the_median_agrees_only_when_every_metric_agrees() -> None:
+    """Oracle: the rule of ``fair_summary``'s docstring: the sentence "agrees ... on every metric" appears exactly
+    when every row's median verdict agrees with its worst-vertex verdict, and not when one row's median is
+    inconclusive (a mutant that negated the test survived the suite, issue 16)."""
+    rows = [{"metric": "iae", "axis": a, "worst_verdict": "yes", "agree": "yes"} for a in ("psi", "phi")]
+    agree = "The median over the random draws agrees with the worst vertex on every metric."
+    assert fair_summary(rows, RIC, DOB)[-1] == agree
+    rows[1]["agree"] = "inconclusive"
+    assert agree not in fair_summary(rows, RIC, DOB)

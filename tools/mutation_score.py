@@ -42,6 +42,7 @@ import importlib.metadata
 import json
 import os
 import random
+import signal
 import sys
 import tempfile
 import time
@@ -61,7 +62,8 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "actuator": (("actuator.py",), ("tests/test_oracles_baselines.py", "tests/test_oracles_laws.py")),
     "metrics": (("metrics.py", "sim/_metrics_kernel.py"), ("tests/test_oracles_metrics.py", "tests/test_metrics.py")),
     "verdicts": (("report/verdicts.py", "report/claims.py", "status.py"),
-                 ("tests/test_verdicts.py", "tests/test_claims.py", "tests/test_status.py")),
+                 ("tests/test_verdicts.py", "tests/test_claims.py", "tests/test_report_vertices.py",
+                  "tests/test_status.py")),
     "ident": (("ident/_objective.py",), ("tests/test_ident.py", "tests/test_oracles_metrics.py")),
     "linearize": (("linearize.py",), ("tests/test_linearize.py",)),
     "rt-safety": (("rt/safety.py", "rt/watchdog.py"), ("tests/test_rt_loop.py", "tests/test_rt_cli.py")),
@@ -267,6 +269,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--budget must be > 0 s, got {a.budget:g}")
     if a.max_mutants is not None and a.max_mutants < 1:
         raise SystemExit(f"--max must be >= 1, got {a.max_mutants}")
+    # SIGTERM ends the run like Ctrl-C: the copy is removed and the session database keeps every finished mutant
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     modules, tests = resolve(a.module, a.tests)
     out = a.out or ROOT / "out" / "mutation" / Path(a.module).stem
     summary = run(modules, tests, a.budget, a.max_mutants, a.seed, out, a.keep)

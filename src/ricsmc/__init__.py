@@ -15,6 +15,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from ._config import ConfigError
+from .linearize import linearize  # eager: the submodule's name is the function's (imports python-control lazily)
 
 __version__ = "0.2.0"
 
@@ -24,7 +25,6 @@ _LAZY = {
     "WindParams": ("ricsmc.disturbances", "WindParams"),
     "get_law": ("ricsmc.laws", "get_law"),
     "law_kinds": ("ricsmc.laws", "law_kinds"),
-    "linearize": ("ricsmc.linearize", "linearize"),
     "get_profile": ("ricsmc.plants", "get_profile"),
     "profile_names": ("ricsmc.plants", "profile_names"),
     "CE150Params": ("ricsmc.plants.ce150", "CE150Params"),
@@ -45,7 +45,6 @@ if TYPE_CHECKING:
     from .disturbances import WindParams
     from .laws import get_law, law_kinds
     from .laws.ric_ismc import RicIsmcConfig as ControllerConfig
-    from .linearize import linearize
     from .plants import get_profile, profile_names
     from .plants.ce150 import CE150Params
     from .scenario import Scenario, list_scenarios, load_scenario

@@ -24,7 +24,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import control as ct
 import numpy as np
 
 from ._config import ConfigError
@@ -212,6 +211,8 @@ def linearize(
         e[j] = 1.0
         C[:, j] = (prof.user_angles((x0 + e)[None, :])[0] - prof.user_angles((x0 - e)[None, :])[0]) / 2.0
     inputs = ["u1", "u2", "d_psi", "d_phi"][:n_in]
+    import control as ct  # python-control: 1.7 s to import, so only when a model is built
+
     sys = ct.ss(A, B, C, np.zeros((2, n_in)), states=list(prof.state_names), inputs=inputs,
                 outputs=["psi", "phi"], name=prof.name)  # fmt: skip
     info = LinearizationInfo(prof.name, x0, u0, y0, steps, err[:, :nx], err[:, nx:], coulomb, residual)
