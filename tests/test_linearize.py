@@ -161,7 +161,7 @@ def test_named_signals_disturbance_inputs_and_scenario_plant():
                                                   r"-?\d\.\d+ V, outside \[-2\.5, 2\.5\]"),
         (CE150Params(tau_g=0.06), (0.0, 0.0), r"operating_point\.psi = 0 deg cannot be trimmed: needs u1 = "
                                               r"\d\.\d+ MU, outside \[0, 0\.6\]"),
-        (CE150Params(u1_max=CE150Params().hover_u1()), (0.0, 0.0), r"puts u1 = [\d.]+ on its limit \[0, 0\.56"),
+        (CE150Params(u1_max=CE150Params().hover_u1()), (0.0, 0.0), r"puts u1 = [\d.]+ at or beyond its limits \[0, 0\.56"),
         (TRMSParams(), (0.0, 0.0, -0.5), r"operating_point\.u3 must be 0 for profile trms-33-220"),
         (CE150Params(), (0.0, 0.0, 0.5), r"operating_point\.u3 must be in \[-1, 0\]"),
         (CE150Params(), "horizontal", r"operating_point must be \(psi, phi\[, u3\]\)"),
@@ -197,3 +197,12 @@ def test_a_trim_that_is_no_equilibrium_is_refused(monkeypatch):
     monkeypatch.setattr(lin, "get_profile", lambda name: dataclasses.replace(prof, trim=shifted))
     with pytest.raises(RuntimeError, match=r"profile trms-33-220: its trim at psi = 0\.1 rad is not an equilibrium"):
         lin.linearize(TRMSParams(), (0.1, 0.0))
+
+
+def test_a_trim_whose_tail_input_lies_beyond_its_limit_is_refused_naming_it():
+    """Oracle: Table I's u2 range [-0.3, 0.3] MU. With the reaction gain K = 0.05 N*m/MU the tail must give
+    K u1 at the horizontal, which needs u2 = 0.58 MU: beyond the limit, where the kernel's clipping has no
+    derivative. The CE 150 trim checks only u1, so this guard is what refuses it (a mutant that refused only
+    u2 exactly on the limit survived the suite, issue 16)."""
+    with pytest.raises(ConfigError, match=r"puts u2 = 0\.57\d+ at or beyond its limits \[-0\.3, 0\.3\]"):
+        linearize(CE150Params(K=0.05), (0.0, 0.0))

@@ -173,7 +173,7 @@ def linearize(
         room = min(u0[k] - lo, hi - u0[k])
         if room <= 0.0:
             raise ConfigError(
-                f"operating_point.psi = {math.degrees(psi):g} deg puts {name} = {u0[k]:g} on its limit "
+                f"operating_point.psi = {math.degrees(psi):g} deg puts {name} = {u0[k]:g} at or beyond its limits "
                 f"[{lo:g}, {hi:g}]: the kernel's clipping has no derivative there"
             )
         steps[nx + k] = min(steps[nx + k], room)
