@@ -161,7 +161,8 @@ def test_named_signals_disturbance_inputs_and_scenario_plant():
                                                   r"-?\d\.\d+ V, outside \[-2\.5, 2\.5\]"),
         (CE150Params(tau_g=0.06), (0.0, 0.0), r"operating_point\.psi = 0 deg cannot be trimmed: needs u1 = "
                                               r"\d\.\d+ MU, outside \[0, 0\.6\]"),
-        (CE150Params(u1_max=CE150Params().hover_u1()), (0.0, 0.0), r"puts u1 = [\d.]+ at or beyond its limits \[0, 0\.56"),
+        (CE150Params(u1_max=CE150Params().hover_u1()), (0.0, 0.0),
+         r"puts u1 = [\d.]+ at or beyond its limits \[0, 0\.56"),
         (TRMSParams(), (0.0, 0.0, -0.5), r"operating_point\.u3 must be 0 for profile trms-33-220"),
         (CE150Params(), (0.0, 0.0, 0.5), r"operating_point\.u3 must be in \[-1, 0\]"),
         (CE150Params(), "horizontal", r"operating_point must be \(psi, phi\[, u3\]\)"),

@@ -50,7 +50,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mutate import _check_import, _copy_tree  # noqa: E402  (the same snapshot and import check)
+from mutate import _check_import, _copy_tree, _env  # noqa: E402  (the same snapshot, environment, check)
 
 #: module groups of issue 16: source files under src/ricsmc and the tests that are their oracles
 GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -128,15 +128,20 @@ def _summary(db, copy: Path, modules: list[str], in_annotations: set[str]) -> di
     """Per module: mutants listed, inside annotations (not run), run, killed, survived (with diffs), incompetent."""
     out = {m: {"mutants": 0, "run": 0, "killed": 0, "survived": [], "incompetent": 0, "annotations": 0}
            for m in modules}  # fmt: skip
-    for item in db.work_items:
-        rel = Path(item.mutations[0].module_path).resolve().relative_to(copy.resolve()).as_posix()
-        out[rel]["mutants"] += 1
-        out[rel]["annotations"] += item.job_id in in_annotations
+    root = copy.resolve()
+    items = {w.job_id: w for w in db.work_items}  # one query; each access of db.work_items is another
+
+    def module_of(item) -> str:  # noqa: ANN001
+        return Path(item.mutations[0].module_path).resolve().relative_to(root).as_posix()
+
+    for job_id, item in items.items():
+        s = out[module_of(item)]
+        s["mutants"] += 1
+        s["annotations"] += job_id in in_annotations
     for job_id, res in db.results:
-        item = next(w for w in db.work_items if w.job_id == job_id)
+        item = items[job_id]
         mut = item.mutations[0]
-        rel = Path(mut.module_path).resolve().relative_to(copy.resolve()).as_posix()
-        s = out[rel]
+        s = out[module_of(item)]
         if res.worker_outcome.value in ("no-test", "skipped"):
             continue
         s["run"] += 1
@@ -179,7 +184,6 @@ def run(modules: list[str], tests: list[str], budget: float, max_mutants: int | 
     """Mutate ``modules`` in a copy of the checkout and run ``tests`` on each mutant; returns the summary."""
     import cosmic_ray
     import cosmic_ray.commands
-    import cosmic_ray.plugins
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.testing import run_tests
     from cosmic_ray.work_db import WorkDB, use_db
@@ -193,16 +197,18 @@ def run(modules: list[str], tests: list[str], budget: float, max_mutants: int | 
     _copy_tree(copy, ROOT)
     cache = Path(tmp.name) / "cache"
     saved_env, saved_cwd = dict(os.environ), os.getcwd()
-    os.environ.update({"PYTHONPATH": str(copy / "src"), "RICSMC_CACHE_DIR": str(cache), "RICSMC_PROGRESS_S": "0"})
-    for k in [k for k in os.environ if k.startswith("NUMBA_") or k == "RICSMC_JIT_CACHE"]:
-        del os.environ[k]
+    # Cosmic Ray's test runs inherit this process's environment: the same one tools/mutate.py gives its runs
+    env = _env(copy, cache)
+    env["RICSMC_PROGRESS_S"] = "0"
+    os.environ.clear()
+    os.environ.update(env)
     os.chdir(copy)
     db_path = out / "session.sqlite"
     if db_path.exists():
         db_path.unlink()
     cmd = f"{sys.executable} -m pytest -x -q -p no:cacheprovider --no-header " + " ".join(tests)
     try:
-        _check_import(copy, dict(os.environ))
+        _check_import(copy, env)
         t0 = time.monotonic()
         outcome, output = run_tests(cmd, 3600.0)
         baseline = time.monotonic() - t0
