@@ -16,7 +16,7 @@ import pytest
 from ricsmc import ConfigError, load_scenario, simulate
 from ricsmc.io.logs import read_log, read_result
 from ricsmc.rt import SimClock, run_realtime
-from ricsmc.rt.backends import Backend, BackendError, open_spec
+from ricsmc.rt.backends import BackendError, BaseBackend, open_spec
 from ricsmc.rt.backends.twin import TwinBackend
 
 CTRL = "ric-ismc-retuned"
@@ -149,7 +149,7 @@ def test_envelope_on_the_command_stops_before_the_output_is_written():
     assert not any(w[0] > 0.3 for w in writes)
 
 
-class _Failing(Backend):
+class _Failing(BaseBackend):
     """A backend whose write fails at period 5 and whose safe() fails; close() still zeroes the outputs."""
 
     name = "failing"

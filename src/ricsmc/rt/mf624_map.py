@@ -1,4 +1,5 @@
-"""Humusoft MF624 register map and conversions (model_facts §5); standard library only (the watchdog uses it).
+"""Humusoft MF624 register map and conversions (model_facts §5); standard library only (the watchdog loads it:
+:class:`SafeOutputs` is the MF624 backend's safe action).
 
 UIO maps: map0 = BAR0 (32-bit registers), map1 = BAR2 (16-bit: ADC, DIO, DAC), map2 = BAR4 (32-bit:
 counters, encoders). Map N is mmapped at offset N * PAGE_SIZE; the registers start at the map's ``offset``
@@ -12,9 +13,10 @@ import math
 import mmap
 import os
 from pathlib import Path
+from typing import Any
 
 __all__ = ["GPIOC", "DACEN", "LDAC", "EOLC", "DOUT", "DIN", "DA", "IRCCTRL", "IRC", "DAC_ZERO", "DAC_MAX",
-           "volts_to_code", "code_to_volts", "UioMaps", "IRC_INIT", "uio_folder"]  # fmt: skip
+           "volts_to_code", "code_to_volts", "UioMaps", "IRC_INIT", "uio_folder", "SafeOutputs"]  # fmt: skip
 
 # BAR0
 GPIOC = 0x54
@@ -115,3 +117,27 @@ class UioMaps:
         if self.fd >= 0:
             os.close(self.fd)
             self.fd = -1
+
+
+class SafeOutputs:
+    """The MF624 backend's safe action in the watchdog process (:func:`ricsmc.rt.watchdog.action_spec`): the card's
+    registers mapped at start; on a trip 0x2000 (0 V) to the wired DACs, LDAC and DACEN cleared, DOUT =
+    ``dout_safe``. ``params``: ``device``, ``sysfs_root``, ``dac`` (the wired channels), ``dout_safe``."""
+
+    def __init__(self, params: dict[str, Any]):
+        self.maps = UioMaps(str(params["device"]), str(params["sysfs_root"]))
+        self.gpioc = self.maps.reg(0, GPIOC, 4)
+        self.das = [self.maps.reg(1, DA[int(ch)], 2) for ch in params["dac"]]
+        self.dout = self.maps.reg(1, DOUT, 2)
+        self.dout_safe = int(params.get("dout_safe", 0))
+
+    def apply(self) -> None:
+        for r in self.das:
+            r.value = DAC_ZERO
+        self.gpioc.value = self.gpioc.value & ~(LDAC | DACEN) & 0xFFFFFFFF
+        self.dout.value = self.dout_safe
+
+    def close(self) -> None:
+        self.gpioc = self.dout = None  # type: ignore[assignment]
+        self.das = []
+        self.maps.close()

@@ -29,10 +29,13 @@ has gone).
 
 from __future__ import annotations
 
+import socket
 import struct
+import time
+from typing import Any
 
 __all__ = ["MAGIC", "VERSION", "HEADER", "HELLO", "ACK", "CMD", "SAFE", "MEAS", "STATS", "BYE", "MAX_NX",
-           "CMD_FMT", "MEAS_FMT", "ACK_FMT", "HELLO_FMT", "header", "pack_safe"]  # fmt: skip
+           "CMD_FMT", "MEAS_FMT", "ACK_FMT", "HELLO_FMT", "header", "pack_safe", "SafeSender"]  # fmt: skip
 
 MAGIC = b"RSMC"
 VERSION = 1
@@ -53,3 +56,22 @@ def header(kind: int, seq: int, t_ns: int) -> bytes:
 def pack_safe(t_ns: int) -> bytes:
     """A SAFE datagram."""
     return header(SAFE, 0, t_ns)
+
+
+class SafeSender:
+    """The UDP backend's safe action in the watchdog process (:func:`ricsmc.rt.watchdog.action_spec`): three SAFE
+    datagrams to the twin server on each trip. ``params``: ``host``, ``port``."""
+
+    def __init__(self, params: dict[str, Any]):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.addr = (str(params["host"]), int(params["port"]))
+
+    def apply(self) -> None:
+        for _ in range(3):
+            try:
+                self.sock.sendto(pack_safe(time.time_ns()), self.addr)
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        self.sock.close()

@@ -7,8 +7,13 @@ period the loop writes the time it completed it. The watchdog polls; when no per
 ``timeout`` (the backend's limit: ``realtime.watchdog_ms``, ``realtime.mf624.watchdog_ms`` on the rig, or
 ``realtime.watchdog_periods`` sample times), when the loop asks it to (``TRIP_NOW``: the safe
 stop itself failed), or when the loop's process is gone (``kill -9``), it applies the backend's safe action on
-its own: for an MF624 it has the card's registers mapped and writes 0 V to the wired DACs and clears DACEN;
-for the UDP twin it sends SAFE datagrams. It then keeps the outputs safe until the loop ends.
+its own: for an MF624 it has the card's registers mapped and writes 0 V to the wired DACs and clears DACEN
+(:class:`ricsmc.rt.mf624_map.SafeOutputs`); for the UDP twin it sends SAFE datagrams
+(:class:`ricsmc.rt.protocol.SafeSender`). It then keeps the outputs safe until the loop ends.
+
+The action belongs to the backend: :meth:`Backend.watchdog_action` returns plain data (:func:`action_spec`)
+naming a file and a class in it; the watchdog loads that file alone (standard library only: no package, no
+numpy), builds ``CLASS(params)`` at start and calls its ``apply()`` on a trip and ``close()`` at the end.
 
 Standard library only and runnable as a script (``python .../watchdog.py``), so it starts in tens of
 milliseconds and never waits on the loop's interpreter lock. With SCHED_FIFO available it runs one priority
@@ -19,25 +24,22 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import importlib.util
 import json
 import mmap
 import os
+import re
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
-try:
-    from . import mf624_map, protocol
-except ImportError:  # run as a script: this folder is sys.path[0]
-    import mf624_map  # type: ignore[no-redef]
-    import protocol  # type: ignore[no-redef]
-
-__all__ = ["Heartbeat", "start_watchdog", "STARTING", "ARMED", "DONE", "TRIPPED", "TRIP_NOW", "TRIP_GAP"]
+__all__ = ["Heartbeat", "start_watchdog", "action_spec", "load_action", "STARTING", "ARMED", "DONE", "TRIPPED",
+           "TRIP_NOW", "TRIP_GAP"]  # fmt: skip
 
 STARTING, ARMED, DONE, TRIPPED, TRIP_NOW = 0, 1, 2, 3, 4
 STATE, LAST, COUNT, TRIP_T, WD_PID, TIMEOUT, LOOP_PID, SAFE_WRITES, TRIP_GAP = range(9)
@@ -77,41 +79,42 @@ class Heartbeat:
             self.path.unlink(missing_ok=True)
 
 
-class _Action:
-    """The safe action of a backend, prepared at start so that a trip is a few stores or datagrams."""
+def action_spec(module: ModuleType | str | Path, factory: str, **params: Any) -> dict[str, Any]:
+    """The plain data (JSON) of a safe action: ``factory`` is a class in ``module`` (a module object or its file),
+    which must import the standard library only (it is loaded from its file alone); the watchdog builds
+    ``factory(params)`` and calls ``apply()`` (outputs safe now, repeatable, fast) and ``close()``."""
+    path = module.__file__ if isinstance(module, ModuleType) else str(module)
+    if not path:
+        raise ValueError(f"the safe action's module {module!r} has no file")
+    return {"factory": f"{Path(path).resolve()}:{factory}", "params": params}
 
-    def __init__(self, spec: dict[str, Any]):
-        self.kind = spec.get("kind", "none")
-        self.spec = spec
-        if self.kind == "mf624":
-            self.maps = mf624_map.UioMaps(spec["device"], spec["sysfs_root"])
-            self.gpioc = self.maps.reg(0, mf624_map.GPIOC, 4)
-            self.das = [self.maps.reg(1, mf624_map.DA[ch], 2) for ch in spec["dac"]]
-            self.dout = self.maps.reg(1, mf624_map.DOUT, 2)
-        elif self.kind == "udp":
-            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self.addr = (spec["host"], int(spec["port"]))
+
+class _NoAction:
+    """The watchdog cannot drive the outputs safe by itself (the twin in the loop's process)."""
 
     def apply(self) -> None:
-        if self.kind == "mf624":
-            for r in self.das:
-                r.value = mf624_map.DAC_ZERO
-            self.gpioc.value = self.gpioc.value & ~(mf624_map.LDAC | mf624_map.DACEN) & 0xFFFFFFFF
-            self.dout.value = int(self.spec.get("dout_safe", 0))
-        elif self.kind == "udp":
-            for _ in range(3):
-                try:
-                    self.sock.sendto(protocol.pack_safe(time.time_ns()), self.addr)
-                except OSError:
-                    pass
+        pass
 
     def close(self) -> None:
-        if self.kind == "mf624":
-            self.gpioc = self.dout = None  # type: ignore[assignment]
-            self.das = []
-            self.maps.close()
-        elif self.kind == "udp":
-            self.sock.close()
+        pass
+
+
+def load_action(spec: dict[str, Any]) -> Any:
+    """The safe action ``spec`` (:func:`action_spec`) names, built; ``{}`` (no ``factory``): no action."""
+    factory = spec.get("factory")
+    if not factory:
+        return _NoAction()
+    path, _, cls_name = str(factory).rpartition(":")
+    name = "_ricsmc_wd_" + re.sub(r"\W", "_", path)
+    mod = sys.modules.get(name)
+    if mod is None:
+        found = importlib.util.spec_from_file_location(name, path)
+        if found is None or found.loader is None:
+            raise ImportError(f"cannot load the watchdog's safe action from {path}")
+        mod = importlib.util.module_from_spec(found)
+        sys.modules[name] = mod
+        found.loader.exec_module(mod)
+    return getattr(mod, cls_name)(dict(spec.get("params", {})))
 
 
 def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float, priority: int, loop_pid: int) -> int:
@@ -125,7 +128,7 @@ def _run(heartbeat: str, action: dict[str, Any], timeout_ns: int, poll_s: float,
         except (OSError, AttributeError):
             pass
     hb = Heartbeat(heartbeat)
-    act = _Action(action)
+    act = load_action(action)
     a = hb.a
     a[WD_PID] = os.getpid()
     reapply_ns = 20_000_000

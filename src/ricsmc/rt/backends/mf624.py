@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from .. import mf624_map as R
-from . import Backend, BackendError
+from ..watchdog import action_spec
+from . import BackendClass, BackendError, BaseBackend
 
 __all__ = ["Mf624Card", "Mf624Backend", "BACKEND", "find_device", "counts_to_angle", "angle_to_counts",
            "mu_to_code"]  # fmt: skip
@@ -100,13 +101,15 @@ class Mf624Card:
         self._w(self.gpioc, "GPIOC", self.gpioc.value & ~(R.DACEN | R.LDAC) & 0xFFFFFFFF)
 
 
-class Mf624Backend(Backend):
-    """The CE 150 on an MF624 (spec ``mf624`` or ``mf624:/dev/uioN``)."""
+class Mf624Backend(BaseBackend):
+    """The CE 150 on an MF624 (spec ``mf624`` or ``mf624:/dev/uioN``); reads ``[realtime.mf624]``."""
 
     name = "mf624"
+    spec_syntax = "mf624[:/dev/uioN]"
+    config_key = "mf624"
 
     def __init__(self, arg: str, cfg: Any):
-        self.cfg = cfg.mf624
+        self.cfg = self.section(cfg)
         self.device = arg
         self.card: Mf624Card | None = None
         self.maps: R.UioMaps | None = None
@@ -189,19 +192,16 @@ class Mf624Backend(Backend):
         sample times when > 0)."""
         if cfg.watchdog_periods > 0:
             return super().watchdog_limit(cfg, ts)
-        return ts + cfg.mf624.watchdog_ms * 1e-3, f"Ts + realtime.mf624.watchdog_ms = {cfg.mf624.watchdog_ms:g}"
+        ms = self.section(cfg).watchdog_ms
+        return ts + ms * 1e-3, f"Ts + realtime.{self.config_key}.watchdog_ms = {ms:g}"
 
     def watchdog_action(self) -> dict[str, Any]:
-        return {
-            "kind": "mf624",
-            "device": self.device or find_device(self.cfg.sysfs_root),
-            "sysfs_root": self.cfg.sysfs_root,
-            "dac": self.channels,
-            "dout_safe": self.cfg.dout_safe,
-        }
+        """0 V on the wired DACs, DACEN cleared, the safe DOUT (:class:`ricsmc.rt.mf624_map.SafeOutputs`)."""
+        return action_spec(R, "SafeOutputs", device=self.device or find_device(self.cfg.sysfs_root),
+                           sysfs_root=self.cfg.sysfs_root, dac=self.channels, dout_safe=self.cfg.dout_safe)  # fmt: skip
 
     def counters(self) -> dict[str, Any]:
         return {"counts": list(self.acc)}
 
 
-BACKEND = Mf624Backend
+BACKEND: BackendClass = Mf624Backend

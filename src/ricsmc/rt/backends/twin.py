@@ -12,16 +12,25 @@ from typing import Any
 
 import numpy as np
 
+from ..._config import ConfigError, short_repr
 from ..twin import TwinPlant
-from . import Backend, BackendError
+from . import BackendClass, BackendError, BaseBackend
 
 __all__ = ["TwinBackend", "BACKEND"]
 
 
-class TwinBackend(Backend):
-    """The twin of the prepared run (spec ``twin``)."""
+class TwinBackend(BaseBackend):
+    """The twin of the prepared run (spec ``twin``; no ``[realtime]`` table of its own)."""
 
     name = "twin"
+    spec_syntax = "twin"
+    applies_disturbances = True  # the twin's plant integrates the scenario's disturbance torques
+
+    @classmethod
+    def parse_arg(cls, rest: str, spec: str) -> str | None:
+        if rest not in ("", ":"):
+            raise ConfigError(f"--backend twin takes no argument, got {short_repr(spec)}")
+        return ""
 
     def __init__(self, arg: str = "", cfg: Any = None):
         self.plant: TwinPlant | None = None
@@ -64,4 +73,4 @@ class TwinBackend(Backend):
         self.safe()
 
 
-BACKEND = TwinBackend
+BACKEND: BackendClass = TwinBackend

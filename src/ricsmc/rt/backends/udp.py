@@ -20,7 +20,8 @@ import numpy as np
 from ..._config import ConfigError
 from .. import protocol as P
 from ..server import check_loopback
-from . import Backend, BackendError
+from ..watchdog import action_spec
+from . import BackendClass, BackendError, BaseBackend
 
 __all__ = ["UdpBackend", "BACKEND"]
 
@@ -28,10 +29,17 @@ _TS = struct.Struct("@qq")  # struct timespec (SO_TIMESTAMPNS)
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)  # Linux value; Python 3.11 lacks the name
 
 
-class UdpBackend(Backend):
-    """Client of a twin server at ``HOST:PORT`` (loopback only)."""
+class UdpBackend(BaseBackend):
+    """Client of a twin server at ``HOST:PORT`` (loopback only); reads ``[realtime.udp]``."""
 
     name = "udp"
+    spec_syntax = "udp://HOST:PORT"
+    config_key = "udp"
+    applies_disturbances = True  # the server's twin integrates the scenario's disturbance torques
+
+    @classmethod
+    def parse_arg(cls, rest: str, spec: str) -> str | None:
+        return rest[3:] if rest.startswith("://") else None
 
     def __init__(self, arg: str, cfg: Any):
         host, sep, port = arg.rpartition(":")
@@ -41,7 +49,7 @@ class UdpBackend(Backend):
             self.addr = (check_loopback(host, "udp backend host"), int(port))
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-        self.cfg = cfg.udp
+        self.cfg = self.section(cfg)
         self.sock: socket.socket | None = None
         self.state: np.ndarray = np.zeros(0)
         self.hit = 0
@@ -226,7 +234,8 @@ class UdpBackend(Backend):
         self.c["lost"] = max(0, sum(1 for i in range(min(last + 1, len(self.seen))) if not self.seen[i]))
 
     def watchdog_action(self) -> dict[str, Any]:
-        return {"kind": "udp", "host": self.addr[0], "port": self.addr[1]}
+        """SAFE datagrams to the server (:class:`ricsmc.rt.protocol.SafeSender`)."""
+        return action_spec(P, "SafeSender", host=self.addr[0], port=self.addr[1])
 
     def counters(self) -> dict[str, Any]:
         out: dict[str, Any] = dict(self.c)
@@ -242,4 +251,4 @@ class UdpBackend(Backend):
         return out
 
 
-BACKEND = UdpBackend
+BACKEND: BackendClass = UdpBackend
