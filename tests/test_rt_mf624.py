@@ -208,3 +208,32 @@ def test_emergency_stop_input_fails_the_read(card):
     with pytest.raises(BackendError, match=r"emergency-stop input DIN3 is set \(realtime.mf624.estop_din_bit\)"):
         be.read(1, y)
     be.close()
+
+
+@pytest.mark.parametrize(("mf", "text"), [
+    ({"dac_channels": (0, 0, 1)}, r"realtime\.mf624\.dac_channels must name three distinct DA channels in 0\.\.7 "
+                                  r"\(-1: not wired\) for u1, u2, u3, got \[0, 0, 1\]"),
+    ({"dac_channels": (0, 1, 8)}, r"realtime\.mf624\.dac_channels must name three distinct DA channels in 0\.\.7 "
+                                  r"\(-1: not wired\) for u1, u2, u3, got \[0, 1, 8\]"),
+    ({"irc_channels": (1, 1)}, r"realtime\.mf624\.irc_channels must name two distinct IRC counters in 0\.\.3 "
+                               r"\(elevation, azimuth\), got \[1, 1\]"),
+    ({"irc_channels": (0, 4)}, r"realtime\.mf624\.irc_channels must name two distinct IRC counters in 0\.\.3"),
+])  # fmt: skip
+def test_wiring_made_in_code_is_refused_before_the_card_is_touched(card, mf, text):
+    """Oracle: the card's channel counts (model_facts §5: DA0..DA7, IRC0..IRC3) and the wiring rule that each
+    input has a channel of its own. A ``[realtime.mf624]`` record made in code (``dataclasses.replace``) skips
+    the check a TOML table gets when it is read; the backend checks it when it is made, so ``run_realtime``
+    fails with the field and the allowed range, and the card is never initialised (its DA registers still hold
+    the zeros of the fresh file, not the 0x2000 of an init)."""
+    import dataclasses
+
+    from ricsmc import ConfigError
+
+    sc = load_scenario("nominal", {"duration": 0.05, "realtime": {"mf624": {"sysfs_root": card.sysfs_root}}})
+    rt = dataclasses.replace(sc.realtime, mf624=dataclasses.replace(sc.realtime.mf624, **mf))
+    with pytest.raises(ConfigError, match=text):
+        Mf624Backend(card.device, rt)
+    with pytest.raises(ConfigError, match=text):
+        run_realtime(dataclasses.replace(sc, realtime=rt), f"mf624:{card.device}", "ric-ismc-retuned",
+                     clock=SimClock())  # fmt: skip
+    assert [d.value for d in card.da] == [0] * 8 and card.gpioc.value == 0 and card.ircctrl.value == 0

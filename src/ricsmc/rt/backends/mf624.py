@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._config import ConfigError
 from .. import mf624_map as R
 from ..watchdog import action_spec
 from . import BackendClass, BackendError, BaseBackend
@@ -101,6 +102,23 @@ class Mf624Card:
         self._w(self.gpioc, "GPIOC", self.gpioc.value & ~(R.DACEN | R.LDAC) & 0xFFFFFFFF)
 
 
+def _check(c: Any, path: str) -> None:
+    """The wiring the backend indexes the card's registers with, whatever built the record (a TOML table is
+    checked when it is read; a record made in code, e.g. by ``dataclasses.replace``, is not): DA channels in
+    0..7 or -1 (not wired) and distinct, IRC counters in 0..3 and distinct; then the record's own rules."""
+    n_da, n_irc = len(R.DA), len(R.IRC)
+    dac = list(c.dac_channels)
+    wired = [ch for ch in dac if ch >= 0]
+    if len(dac) != 3 or not all(isinstance(ch, int) and -1 <= ch < n_da for ch in dac) or len(set(wired)) != len(wired):
+        raise ConfigError(f"{path}.dac_channels must name three distinct DA channels in 0..{n_da - 1} "
+                          f"(-1: not wired) for u1, u2, u3, got {dac}")  # fmt: skip
+    irc = list(c.irc_channels)
+    if len(irc) != 2 or not all(isinstance(ch, int) and 0 <= ch < n_irc for ch in irc) or irc[0] == irc[1]:
+        raise ConfigError(f"{path}.irc_channels must name two distinct IRC counters in 0..{n_irc - 1} "
+                          f"(elevation, azimuth), got {irc}")  # fmt: skip
+    c.check(path)
+
+
 class Mf624Backend(BaseBackend):
     """The CE 150 on an MF624 (spec ``mf624`` or ``mf624:/dev/uioN``); reads ``[realtime.mf624]``."""
 
@@ -110,6 +128,7 @@ class Mf624Backend(BaseBackend):
 
     def __init__(self, arg: str, cfg: Any):
         self.cfg = self.section(cfg)
+        _check(self.cfg, f"realtime.{self.config_key}")
         self.device = arg
         self.card: Mf624Card | None = None
         self.maps: R.UioMaps | None = None
