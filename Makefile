@@ -29,6 +29,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests tools benchmarks
 	$(BIN)/ruff format --check src tests tools benchmarks
 	$(BIN)/mypy src
+	$(BIN)/lint-imports  # the layering of docs/architecture.md ([tool.importlinter] in pyproject.toml)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_throughput.py

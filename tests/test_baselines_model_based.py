@@ -338,7 +338,7 @@ def test_plq_schedule_is_the_documented_formula_with_interpolated_gain():
     y = np.array([0.21, -0.05])
     r = np.array([[math.radians(13.0), 0.05, 0.0], [-0.04, 0.02, 0.0], [0.0, 0.0, 0.0]])
     f, u0 = _lerp_tables((FG, U0), grid, r[0, 0])
-    from ricsmc.control.estimator import velocity_filter_update
+    from ricsmc.synthesis.estimator import velocity_filter_update
 
     v = [velocity_filter_update(S[plq.F1 + i], S[plq.F2 + i], y[i], cfg.velocity_cutoff[i], cfg.velocity_damping,
                                 TS)[1] for i in range(2)]  # fmt: skip

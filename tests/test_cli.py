@@ -82,7 +82,7 @@ def test_paper_command_writes_the_study_and_shows_units_and_intervals(tmp_path, 
     """Oracle: the documented study layout (docs/logs.md) and the terminal tables: unit headers in brackets are
     printed (not swallowed as rich markup), the claims table shows intervals and verdicts; a second call with
     another seed count is refused (exit 2) naming the field and --force."""
-    import ricsmc.report.study as study
+    import ricsmc.studies.paper as study
     from ricsmc.cli._common import console
 
     monkeypatch.setattr(study, "paper_sections", lambda trms=True: (_tiny_section(),))
@@ -122,7 +122,7 @@ def test_paper_command_writes_the_study_and_shows_units_and_intervals(tmp_path, 
 
 def test_paper_study_unknown_controller_fails_before_running(tmp_path) -> None:
     from ricsmc import ConfigError
-    from ricsmc.report.study import run_paper_study
+    from ricsmc.studies.paper import run_paper_study
 
     with pytest.raises(ConfigError, match="nope"):
         run_paper_study(tmp_path, sections=[_tiny_section({"x": ("nope", "dob-smc-retuned")})])

@@ -1,4 +1,4 @@
-"""Tests of ``ricsmc compare`` (ricsmc.report.compare and its command). Each test names its oracle."""
+"""Tests of ``ricsmc compare`` (ricsmc.studies.compare and its command). Each test names its oracle."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from typer.testing import CliRunner
 from ricsmc import ConfigError
 from ricsmc.cli import app
 from ricsmc.metrics import METRIC_COLUMNS
-from ricsmc.report.compare import CSV_FILE, HTML_FILE, TIME_COLUMN, compare, default_controllers
 from ricsmc.report.verdicts import median_interval
 from ricsmc.scenario import load_scenario
+from ricsmc.studies.compare import CSV_FILE, HTML_FILE, TIME_COLUMN, compare, default_controllers
 
 SHORT = {"duration": 1.5}  # paper-sim's first reference step is at 5 s: 1.5 s of hover with wind and noise
 

@@ -1,4 +1,4 @@
-"""Tests of the controllers (ricsmc.control): closed-loop linear response, reaching, actuator map, surface,
+"""Tests of the controllers (ricsmc.synthesis): closed-loop linear response, reaching, actuator map, surface,
 reference prefilter and the one-step contract.
 
 Each test names its oracle in its docstring.
@@ -21,15 +21,15 @@ from ricsmc.actuator import (
     inverse_propeller,
     propeller,
 )  # fmt: skip
-from ricsmc.control.design import disturbance_to_error_tf, reaching_time_bound
-from ricsmc.control.reference import prefilter
-from ricsmc.control.surface import sliding_variable, switching
 from ricsmc.laws import ric_ismc
 from ricsmc.laws._spec import D_SIGMA, ND
 from ricsmc.laws.ric_ismc import A_N, ETA1, ETA2, LAM, NP, NS, TS, VF1, WF, ZF
 from ricsmc.plants.ce150 import CE150Params, nominal
 from ricsmc.scenario import load_scenario
 from ricsmc.sim.simulator import make_controller, simulate, trim
+from ricsmc.synthesis.design import disturbance_to_error_tf, reaching_time_bound
+from ricsmc.synthesis.reference import prefilter
+from ricsmc.synthesis.surface import sliding_variable, switching
 
 A_PSI = CE150Params().a_psi
 

@@ -1,4 +1,4 @@
-"""Tests of ricsmc.control.design (paper Section II design relations).
+"""Tests of ricsmc.synthesis.design (paper Section II design relations).
 
 Each test names its oracle in its docstring.
 """
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ricsmc.control.design import (
+from ricsmc.synthesis.design import (
     closed_loop_polynomial,
     disturbance_to_error_tf,
     gains_from_paper,

@@ -17,11 +17,11 @@ from typer.testing import CliRunner
 from ricsmc import ConfigError, EnsembleResult, simulate_many
 from ricsmc._config import to_dict
 from ricsmc.cli import app
-from ricsmc.io.logs import read_result
 from ricsmc.metrics import METRIC_KEYS
 from ricsmc.plants.ce150 import WORST_CASE_SIGNS
 from ricsmc.scenario import load_scenario
-from ricsmc.sim._ensemble_result import column_units
+from ricsmc.sim.ensemble_result import column_units
+from ricsmc.sim.result import read_result
 from ricsmc.sim.simulator import simulate
 
 

@@ -31,7 +31,7 @@ def _without_timing(rows: list[dict[str, str]]) -> list[dict[str, str]]:
 def study(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A one-section study (the 3 s tsim scenario of test_report) with the literature baselines over 2 seeds."""
     from ricsmc.report.inputs import Section
-    from ricsmc.report.study import run_paper_study
+    from ricsmc.studies.paper import run_paper_study
 
     tmp = tmp_path_factory.mktemp("lit")
     sim = tmp / "tsim.toml"
@@ -43,13 +43,13 @@ def study(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_the_section_table_is_the_compare_table_of_the_same_ensembles(study: Path) -> None:
-    """Oracles: (1) ricsmc.report.compare.rank_ensembles on the ensemble files read back directly
+    """Oracles: (1) ricsmc.studies.compare.rank_ensembles on the ensemble files read back directly
     (EnsembleResult.read_parquet), row for row, timing included; (2) the documented ranking rule evaluated with
     numpy on those files (fewest unfinished runs, then the lowest median total IAE); (3) ricsmc compare run anew
     in memory on the same scenario and seeds (cross-implementation: simulate_many -> rank, no files), every
     column but the wall-time ones; (4) all eight kinds of controller are ranked in the one table."""
-    from ricsmc.report.compare import compare, rank_ensembles, write_csv
     from ricsmc.sim.ensemble import EnsembleResult
+    from ricsmc.studies.compare import compare, rank_ensembles, write_csv
 
     doc = json.loads((study / "logs" / "baselines" / "baselines.json").read_text())
     assert doc["format"] == "ricsmc.baselines/1" and doc["seeds"] == [100, 101]
@@ -106,7 +106,7 @@ def test_a_missing_baseline_table_fails_the_report_naming_the_file(study: Path, 
 
 def test_baseline_seeds_must_be_a_count(tmp_path: Path) -> None:
     from ricsmc._config import ConfigError
-    from ricsmc.report.study import run_study
+    from ricsmc.studies.paper import run_study
 
     with pytest.raises(ConfigError, match=r"baseline_seeds must be an integer >= 0 .* got -1"):
         run_study(tmp_path, seeds=1, sections=[], baseline_seeds=-1)

@@ -9,8 +9,8 @@ import pytest
 
 from ricsmc import load_scenario
 from ricsmc.analysis.loop import loop_analysis
-from ricsmc.control.design import loop_margins
 from ricsmc.plants.ce150 import CE150Params
+from ricsmc.synthesis.design import loop_margins
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,10 @@ import pytest
 from scipy import signal
 
 from ricsmc.actuator import FB_SIDE, FB_TAU, ActuatorDesign, actuator_params, actuator_state, actuator_step
-from ricsmc.control.estimator import velocity_filter_update
 from ricsmc.laws import dob_smc, ric_ismc
 from ricsmc.laws._spec import D_DHAT, D_SIGMA, ND
 from ricsmc.plants.ce150 import CE150Params, nominal
+from ricsmc.synthesis.estimator import velocity_filter_update
 
 A_N = CE150Params().a_psi  # kg*m^2, the S1 elevation inertia as the generic nominal inertia
 Ref = Callable[[float], tuple[float, float, float]]
@@ -254,7 +254,7 @@ def test_velocity_filter_matches_its_discrete_transfer_function(zf):
 
 def test_velocity_filter_tends_to_its_continuous_transfer_function():
     """Oracle: the continuous limit. As Ts -> 0 the discrete H(e^{jwTs}) tends to
-    wf^2 jw / ((jw)^2 + 2 zf wf jw + wf^2) (ricsmc.control.estimator), first order in Ts: the error halves with
+    wf^2 jw / ((jw)^2 + 2 zf wf jw + wf^2) (ricsmc.synthesis.estimator), first order in Ts: the error halves with
     Ts. Checked on the measured response of the recurrence at w = wf, where the damping sets the peak."""
     wf, zf, w = 40.0, 0.8, 40.0
     cont = wf**2 * 1j * w / ((1j * w) ** 2 + 2.0 * zf * wf * 1j * w + wf**2)

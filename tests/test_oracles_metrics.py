@@ -3,7 +3,7 @@
 Each test names its oracle in its docstring. The oracles are written here from the definitions, not from the
 code under test:
 
-* **Metrics** (:mod:`ricsmc.metrics` module table, :mod:`ricsmc.sim._metrics_kernel`): a plain numpy
+* **Metrics** (:mod:`ricsmc.metrics` module table, :mod:`ricsmc.blocks.metrics_kernel`): a plain numpy
   evaluation of each definition on constructed signals, against the compiled accumulator driven period by
   period and finalised by :class:`~ricsmc.metrics.MetricPlan` (run rows, evaluation windows, per-step rows),
   relative 1e-9. The signals are built so that the edges occur: a step at t = 0 and steps off the sample
@@ -33,11 +33,11 @@ import pytest
 import scipy.signal
 import scipy.stats
 
+from ricsmc.blocks.metrics_kernel import metrics_stop, metrics_update
 from ricsmc.laws._spec import D_SIGMA, ND
 from ricsmc.metrics import METRIC_KEYS, WINDOW_KEYS, MetricPlan, axis_metrics
 from ricsmc.report.verdicts import compare_paired, fraction_true, median_interval
 from ricsmc.scenario import load_scenario
-from ricsmc.sim._metrics_kernel import metrics_stop, metrics_update
 
 REL = 1e-9
 

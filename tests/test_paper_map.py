@@ -29,8 +29,8 @@ from ricsmc.analysis.paper_map import (
 )
 from ricsmc.analysis.relay import law50_relay_loop, relay_cycles, sigma_to_error
 from ricsmc.cli import app
-from ricsmc.control.design import loop_margins
 from ricsmc.sim.simulator import simulate
+from ricsmc.synthesis.design import loop_margins
 
 # ------------------------------------------------------------------------------------------------
 # describing function against closed forms

@@ -82,9 +82,9 @@ def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
     import importlib
 
     import ricsmc
-    import ricsmc.report.study
     import ricsmc.sim.ensemble
     import ricsmc.sim.simulator as simulator
+    import ricsmc.studies.paper
 
     loop = importlib.import_module("ricsmc.analysis.loop")  # the package re-exports functions of these names
     paper_map = importlib.import_module("ricsmc.analysis.paper_map")
@@ -94,8 +94,8 @@ def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
 
     for name in ("execute", "simulate", "prepare"):
         monkeypatch.setattr(simulator, name, boom)
-    for mod, name in ((ricsmc, "simulate"), (ricsmc, "simulate_many"), (ricsmc.report.study, "simulate"),
-                      (ricsmc.report.study, "simulate_many"), (ricsmc.sim.ensemble, "simulate_many"),
+    for mod, name in ((ricsmc, "simulate"), (ricsmc, "simulate_many"), (ricsmc.studies.paper, "simulate"),
+                      (ricsmc.studies.paper, "simulate_many"), (ricsmc.sim.ensemble, "simulate_many"),
                       (loop, "loop_analysis"), (paper_map, "paper_map"), (paper_map, "run_point")):  # fmt: skip
         monkeypatch.setattr(mod, name, boom)
 
@@ -112,8 +112,8 @@ def test_report_from_the_files_of_a_study_matches_the_study_and_does_not_simulat
     from ricsmc.metrics import compute_metrics
     from ricsmc.report.build import write_metrics_csv
     from ricsmc.report.claims import CLAIM_COLUMNS
-    from ricsmc.report.study import SEED_BASE, run_paper_study
     from ricsmc.sim.ensemble import EnsembleResult
+    from ricsmc.studies.paper import SEED_BASE, run_paper_study
 
     study, rebuilt = tmp_path / "study", tmp_path / "rebuilt"
     out = run_paper_study(study, seeds=3, workers=1, sections=[_section(tmp_path)], map_quick=True)
@@ -177,7 +177,7 @@ def test_the_headline_is_in_the_first_viewport_of_a_1280x800_browser(tmp_path) -
 
     if browser() is None:
         pytest.skip("no chromium on this machine (.ci/run installs Debian's chromium package)")
-    from ricsmc.report.study import run_paper_study
+    from ricsmc.studies.paper import run_paper_study
 
     study = tmp_path / "study"
     run_paper_study(study, seeds=2, workers=1, sections=[_section(tmp_path, stiff=False)], map_quick=True)
@@ -193,7 +193,7 @@ def test_a_study_folder_is_resumed_with_the_same_plan_and_refused_with_another(t
     """Oracle: the documented resume rule. The same plan reuses every file (the simulator raises the second
     time); another seed count is refused naming the field; force replaces the study."""
     from ricsmc import ConfigError
-    from ricsmc.report.study import run_study
+    from ricsmc.studies.paper import run_study
 
     sec = _section(tmp_path, stiff=False)
     kw = {"seeds": 2, "workers": 1, "sections": [sec], "map_quick": None, "loops": False, "duration_scale": 0.5}
@@ -350,7 +350,7 @@ def test_the_trms_section_uses_a_tuned_trms_pair_only_when_the_trms_scenarios_de
     notes."""
     import dataclasses
 
-    import ricsmc.report.study as study
+    import ricsmc.studies.paper as study
     from ricsmc.scenario import load_scenario
 
     sec = study.trms_section()

@@ -168,7 +168,7 @@ def test_a_study_runs_every_vertex_and_its_report_judges_the_worst_vertex(tmp_pa
     from ricsmc.cli import app
     from ricsmc.report.build import load_vertex_ensemble
     from ricsmc.report.inputs import LogError
-    from ricsmc.report.study import run_paper_study, run_study
+    from ricsmc.studies.paper import run_paper_study, run_study
     from test_report import SIM_TOML, _forbid_simulation
 
     path = tmp_path / "tsim.toml"
@@ -228,7 +228,7 @@ def test_the_default_plan_has_the_vertex_ensembles_and_a_boxless_scenario_is_ref
     """Oracle: the documented plan: the default sections get one vertex ensemble per law of the tuned pair on
     each sim scenario (CE 150 and TRMS); a box-less sim scenario with vertices=True is refused before any run."""
     from ricsmc import ConfigError
-    from ricsmc.report.study import _plan, _resolve, paper_sections
+    from ricsmc.studies.paper import _plan, _resolve, paper_sections
 
     resolved, scenarios = _resolve(paper_sections(), 1.0)
     plan = _plan(resolved, "t", (100,), 1.0, 10, None, False, scenarios)
@@ -238,7 +238,7 @@ def test_the_default_plan_has_the_vertex_ensembles_and_a_boxless_scenario_is_ref
     flat.write_text('base = "nominal"\nname = "flat"\nduration = 1.0\n[uncertainty]\nlevel = 0.0\n')
     sec = Section(name="f", title="", profile="ce150", configs={"tuned": (RIC, DOB)}, scenarios=(str(flat),),
                   ensembles=(str(flat),), sim=str(flat))  # fmt: skip
-    from ricsmc.report.study import run_study
+    from ricsmc.studies.paper import run_study
 
     with pytest.raises(ConfigError, match="no uncertainty box"):
         run_study(tmp_path / "s", seeds=1, workers=1, sections=[sec], map_quick=None, loops=False, vertices=True)

@@ -16,12 +16,12 @@ import pytest
 from ricsmc import load_scenario
 from ricsmc._config import ConfigError
 from ricsmc.actuator import FB_SIDE, FB_U, inverse_propeller
-from ricsmc.control.reference import AxisReference, ReferenceStream, prefilter, raw_signal, slew_limit
 from ricsmc.laws import DesignModel
 from ricsmc.laws import ric_ismc_aware as aw
 from ricsmc.laws._spec import D_SIGMA, D_TAU
 from ricsmc.plants import get_profile
 from ricsmc.plants.ce150 import CE150Params, nominal
+from ricsmc.synthesis.reference import AxisReference, ReferenceStream, prefilter, raw_signal, slew_limit
 
 TS = 1e-3
 NOM = nominal(CE150Params())

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from ricsmc import SimulationError
-from ricsmc.control.reference import axis_reference
 from ricsmc.laws import ND
 from ricsmc.plants.ce150 import NX
 from ricsmc.scenario import load_scenario
 from ricsmc.sim.result import TORQUE_NAMES
 from ricsmc.sim.simulator import simulate
+from ricsmc.synthesis.reference import axis_reference
 
 ARRAYS = ("t", "ref", "y", "x", "u", "diag", "torques", "stops")
 

@@ -9,7 +9,7 @@ import pytest
 from ricsmc import load_scenario
 from ricsmc._config import ConfigError
 from ricsmc.analysis.sizing import boundary_layer_sizing, reference_extremes
-from ricsmc.control.design import boundary_layer_cover, lumped_uncertainty_bound
+from ricsmc.synthesis.design import boundary_layer_cover, lumped_uncertainty_bound
 
 
 def test_lumped_bound_is_the_documented_sum():

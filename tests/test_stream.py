@@ -11,8 +11,9 @@ import pytest
 
 from ricsmc import load_scenario
 from ricsmc.io import logs
-from ricsmc.io.logs import read_log, read_result, write_log
+from ricsmc.io.logs import read_log, write_log
 from ricsmc.io.stream import LogStream, read_stream
+from ricsmc.sim.result import read_result
 from ricsmc.sim.simulator import execute, prepare
 
 

@@ -11,14 +11,14 @@ import sys
 from pathlib import Path
 
 from ricsmc._config import describe
-from ricsmc.control.reference import AxisReference
 from ricsmc.disturbances import BallastConfig, SensorConfig, TorqueSteps, WindParams
 from ricsmc.laws import all_laws
 from ricsmc.laws.open_loop import OpenLoopConfig
 from ricsmc.plants import get_profile, profile_names
-from ricsmc.rt.config import RealtimeConfig
+from ricsmc.rtconfig import RealtimeConfig
 from ricsmc.scenario import InitialConfig, Scenario, UncertaintyConfig
 from ricsmc.status import StatusConfig
+from ricsmc.synthesis.reference import AxisReference
 
 TOP = ("name", "description", "duration", "Ts", "substeps", "seed", "log_every", "controller")
 SECTIONS = [

@@ -60,7 +60,7 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
              ("tests/test_oracles_laws.py", "tests/test_robust_law.py", "tests/test_ric_ismc_aware.py",
               "tests/test_controller.py", "tests/test_oracles_baselines.py")),
     "actuator": (("actuator.py",), ("tests/test_oracles_baselines.py", "tests/test_oracles_laws.py")),
-    "metrics": (("metrics.py", "sim/_metrics_kernel.py"), ("tests/test_oracles_metrics.py", "tests/test_metrics.py")),
+    "metrics": (("metrics.py", "blocks/metrics_kernel.py"), ("tests/test_oracles_metrics.py", "tests/test_metrics.py")),
     "verdicts": (("report/verdicts.py", "report/claims.py", "status.py"),
                  ("tests/test_verdicts.py", "tests/test_claims.py", "tests/test_report_vertices.py",
                   "tests/test_status.py")),

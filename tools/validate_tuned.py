@@ -17,7 +17,7 @@ import numpy as np
 
 from ricsmc import load_scenario, simulate_many
 from ricsmc.report.verdicts import compare_paired
-from ricsmc.sim._ensemble_result import EnsembleResult
+from ricsmc.sim.ensemble_result import EnsembleResult
 
 SCENARIOS = ("paper-sim", "paper-ballast-robust")
 CONTROLLERS = ("ric-ismc-tuned", "dob-smc-tuned", "ric-ismc-retuned", "dob-smc-retuned")

@@ -15,9 +15,8 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from ._config import ConfigError
+from ._version import __version__
 from .linearize import linearize  # eager: the submodule's name is the function's (imports python-control lazily)
-
-__version__ = "0.2.0"
 
 #: public name -> (module, attribute), imported on first use (PEP 562): ``import ricsmc`` and ``ricsmc --version``
 #: stay cheap, and numba, scipy and python-control load only when a name that needs them is used.
@@ -35,6 +34,7 @@ _LAZY = {
     "simulate_many": ("ricsmc.sim.ensemble", "simulate_many"),
     "SimResult": ("ricsmc.sim.result", "SimResult"),
     "SimulationError": ("ricsmc.sim.result", "SimulationError"),
+    "read_result": ("ricsmc.sim.result", "read_result"),
     "Controller": ("ricsmc.sim.simulator", "Controller"),
     "simulate": ("ricsmc.sim.simulator", "simulate"),
     #: Alias kept for 0.1 code: the flat controller record is now one record per law kind.
@@ -49,7 +49,7 @@ if TYPE_CHECKING:
     from .plants.ce150 import CE150Params
     from .scenario import Scenario, list_scenarios, load_scenario
     from .sim.ensemble import EnsembleResult, simulate_many
-    from .sim.result import SimResult, SimulationError
+    from .sim.result import SimResult, SimulationError, read_result
     from .sim.simulator import Controller, simulate
 
 
@@ -92,5 +92,5 @@ def build_controller(name: str, cfg: Any, nominal: Any, ts: float, y0: tuple[flo
 __all__ = [
     "CE150Params", "ConfigError", "Controller", "ControllerConfig", "EnsembleResult", "Scenario", "SimResult",
     "SimulationError", "WindParams", "build_controller", "get_law", "get_profile", "law_kinds", "linearize",
-    "list_scenarios", "load_scenario", "profile_names", "simulate", "simulate_many", "__version__",
+    "list_scenarios", "load_scenario", "profile_names", "read_result", "simulate", "simulate_many", "__version__",
 ]  # fmt: skip

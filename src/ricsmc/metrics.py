@@ -28,7 +28,7 @@ sliding_fraction   fraction of periods with |sigma| within the law's sliding ban
                    design), excluding 2 s after each reference step; NaN for laws without a band
 =================  =====================================================================================
 
-The metrics of a run are accumulated inside the compiled loop (:mod:`ricsmc.sim._metrics_kernel`), every
+The metrics of a run are accumulated inside the compiled loop (:mod:`ricsmc.blocks.metrics_kernel`), every
 period, whatever the log rate; :func:`axis_metrics` computes the same from full-rate arrays with numpy.
 """
 
@@ -291,7 +291,7 @@ def default_windows(sc: Any) -> list[tuple[str, float, float]]:
 
 class MetricPlan:
     """Index tables of the compiled metrics accumulator for a run of ``n`` periods (see
-    :mod:`ricsmc.sim._metrics_kernel`), and :meth:`finalize` turning the accumulators into rows.
+    :mod:`ricsmc.blocks.metrics_kernel`), and :meth:`finalize` turning the accumulators into rows.
 
     ``windows`` are named evaluation windows (name, t_start, t_end) [s] with their own sums (default
     :func:`default_windows`).
@@ -350,8 +350,8 @@ class MetricPlan:
         return out
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """Fresh accumulator tuple M for the compiled loop (layout in :mod:`ricsmc.sim._metrics_kernel`)."""
-        from .sim import _metrics_kernel as K
+        """Fresh accumulator tuple M for the compiled loop (layout in :mod:`ricsmc.blocks.metrics_kernel`)."""
+        from .blocks import metrics_kernel as K
 
         acc = np.zeros((2, K.NACC))
         steps = self._pad(self.steps, 4)
@@ -367,7 +367,7 @@ class MetricPlan:
 
     def finalize(self, M: tuple[np.ndarray, ...], scenario: str, controller: str, status: str) -> list[dict[str, Any]]:
         """Metrics rows (as :func:`compute_metrics`) from the accumulators after a run."""
-        from .sim import _metrics_kernel as K
+        from .blocks import metrics_kernel as K
 
         acc_all, steps, stepacc, ssw, ssacc, _excl, band, _ul, _sos, hf_on, _win, _wacc = M
         ts = self.ts
@@ -418,7 +418,7 @@ class MetricPlan:
 
     def finalize_windows(self, M: tuple[np.ndarray, ...], scenario: str, controller: str) -> list[dict[str, Any]]:
         """One row per window and axis: ``WINDOW_KEYS`` over the window's periods."""
-        from .sim import _metrics_kernel as K
+        from .blocks import metrics_kernel as K
 
         wacc, hf_on, band = M[11], M[9], M[6]
         ts, rows = self.ts, []
@@ -444,7 +444,7 @@ class MetricPlan:
     def finalize_steps(self, M: tuple[np.ndarray, ...], scenario: str, controller: str) -> list[dict[str, Any]]:
         """One row per reference step and axis: step time, size, overshoot [%], settling time [s] and the
         steady-state error of its segment [rad] (the definitions of the module table, per step)."""
-        from .sim import _metrics_kernel as K
+        from .blocks import metrics_kernel as K
 
         acc_all, stepacc, ssacc = M[0], M[2], M[4]
         ts, rows = self.ts, []

@@ -116,7 +116,7 @@ def _scenario(meta: dict[str, Any], tmp: str, scenario: str | None) -> Any:
 
 def replay_log(path: str | Path) -> ReplayReport:
     """Re-simulate the log at ``path`` from its metadata and compare every column bit for bit."""
-    from . import __version__
+    from ._version import __version__
     from .io.logs import read_log
     from .sim.simulator import simulate
 

@@ -22,14 +22,14 @@ from typing import Any
 import numpy as np
 
 from ._config import ConfigError, build, param, short_repr, to_dict
-from .control.reference import AxisReference
 from .disturbances import BallastConfig, SensorConfig, TorqueSteps, WindParams
 from .laws import get_law
 from .laws.open_loop import OpenLoopConfig
 from .plants import get_profile
 from .plants.ce150 import CE150Params
-from .rt.config import RealtimeConfig
+from .rtconfig import RealtimeConfig
 from .status import StatusConfig
+from .synthesis.reference import AxisReference
 
 __all__ = [
     "Scenario", "SensorConfig", "UncertaintyConfig", "BallastConfig", "InitialConfig", "ReferenceConfig",

@@ -5,7 +5,7 @@ k = 0, sgn) on the twin with the S1 motors (T1 = 0.3 s, T2 = 0.25 s) limit-cycle
 question, per axis (elevation: T1; azimuth: T2), each on the plant the scenario builds:
 
 1. **Small signal** (:func:`small_signal_map`): phase margin, gain margin and the largest closed-loop pole of
-   the linear part (λ2 = 0) from :func:`ricsmc.control.design.loop_margins`, over (T, λ2) and (T, Λ); λ2
+   the linear part (λ2 = 0) from :func:`ricsmc.synthesis.design.loop_margins`, over (T, λ2) and (T, Λ); λ2
    does not enter it.
 2. **The relay** (:mod:`ricsmc.analysis.relay`, ideal-relay describing function, with the trim load ``τ0``
    as a bias): ``A = 4 η2 |G(jω0)|/π`` at the −180° crossing of ``G = σ/τ_v``. On the elevation the trim
@@ -37,10 +37,10 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ..control.design import loop_margins
 from ..plants.ce150 import HALF_PI, CE150Params
 from ..scenario import Scenario, load_scenario
 from ..sim.simulator import simulate
+from ..synthesis.design import loop_margins
 from .harmonic import AxisLoop, TwinCycle, twin_cycles
 from .relay import law50_relay_loop, relay_cycles, sigma_to_error
 
@@ -111,7 +111,7 @@ def axis_loop(axis: str, plant: CE150Params | None = None, cfg: Any = None, psi_
 
 
 def margins(loop: AxisLoop) -> dict[str, float]:
-    """:func:`ricsmc.control.design.loop_margins` of the linear part of ``loop`` (λ2 = 0)."""
+    """:func:`ricsmc.synthesis.design.loop_margins` of the linear part of ``loop`` (λ2 = 0)."""
     return loop_margins(loop.a, loop.B, loop.grav_stiffness, loop.T_motor, loop.Lambda, loop.lambda1,
                         wf=loop.wf, zf=loop.zf)  # fmt: skip
 
@@ -573,6 +573,10 @@ def _json_safe(v: Any) -> Any:
     return v
 
 
+MAP_TITLE = "Why the paper's gains fail: the map over the motor time constants"
+MAP_CSV = ("paper_map_grid.csv", "paper_map_runs.csv", "paper_map_diagonal.csv")
+
+
 def paper_map(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None] | None = None,
               grids: MapGrids | None = None) -> MapResult:  # fmt: skip
     """Compute the map and write ``paper_map.png``, ``paper_map_cycles.png``, ``paper_map_grid.csv``,
@@ -626,8 +630,8 @@ def paper_map(out_dir: str | Path, quick: bool = False, progress: Callable[[str]
     md = out / "paper_map.md"
     md.write_text(_markdown(paragraph, ans, diagonal), encoding="utf-8")
     files["summary"] = md
-    summary = {"paragraph": paragraph, "answer": ans, "diagonal": diagonal, "quick": quick,
-               "figures": [files["figure"].name, files["cycles"].name]}  # fmt: skip
+    summary = {"title": MAP_TITLE, "paragraph": paragraph, "answer": ans, "diagonal": diagonal, "quick": quick,
+               "figures": [files["figure"].name, files["cycles"].name], "csv": list(MAP_CSV)}  # fmt: skip
     js = out / "paper_map.json"
     js.write_text(json.dumps(_json_safe(summary), indent=1, ensure_ascii=False), encoding="utf-8")
     files["json"] = js
@@ -666,24 +670,11 @@ def _markdown(paragraph: str, ans: dict[str, Any], diagonal: Sequence[dict[str, 
 
 
 def map_section(out_dir: str | Path, quick: bool = False) -> dict[str, Any]:
-    """Hook for the study report: the map's figure file names and summary paragraph.
-
-    Reads ``out_dir/paper_map.json`` when a finished map is there (no simulation: the report phase);
-    otherwise runs :func:`paper_map` into ``out_dir`` first (the run phase).
-
-    Returns
-    -------
-    dict
-        ``{"title": str, "figures": [file names in out_dir], "paragraph": str, "csv": [file names]}``.
-    """
+    """Run phase of the study's map: :func:`paper_map` into ``out_dir`` unless a finished map is there, then its
+    summary ``paper_map.json`` (``title``, ``paragraph``, ``figures`` and ``csv`` file names, ``answer``,
+    ``diagonal``), which the report reads (:func:`ricsmc.report.inputs.read_map`)."""
     out = Path(out_dir)
     js = out / "paper_map.json"
     if not js.is_file():
         paper_map(out, quick=quick)
-    data = json.loads(js.read_text(encoding="utf-8"))
-    return {
-        "title": "Why the paper's gains fail: the map over the motor time constants",
-        "figures": list(data["figures"]),
-        "paragraph": data["paragraph"],
-        "csv": ["paper_map_grid.csv", "paper_map_runs.csv", "paper_map_diagonal.csv"],
-    }
+    return dict(json.loads(js.read_text(encoding="utf-8")))

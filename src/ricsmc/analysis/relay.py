@@ -193,7 +193,7 @@ def law50_relay_loop(a: float, B: float, grav_stiffness: float, T_motor: float, 
                      wf: float, zf: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """``G(s) = σ(s)/τ_v(s)``: from the switching torque of law (50) to σ, the linear part closed.
 
-    The loop of :func:`ricsmc.control.design.loop_margins` (``C``, ``F``, ``A``, ``P`` there) with the switching
+    The loop of :func:`ricsmc.synthesis.design.loop_margins` (``C``, ``F``, ``A``, ``P`` there) with the switching
     torque ``τ_v`` added to the command::
 
         e = A P (τ_v − C e)             so  e = A P τ_v / (1 + C A P)

@@ -1,6 +1,6 @@
 """The boundary-layer sizing rule of a scenario and controller (issue 14; docs/control_law.md).
 
-Per axis the lumped uncertainty bound D of :func:`ricsmc.control.design.lumped_uncertainty_bound` is evaluated
+Per axis the lumped uncertainty bound D of :func:`ricsmc.synthesis.design.lumped_uncertainty_bound` is evaluated
 on the scenario as it will run:
 
 * the peak reference rate and acceleration, from the scenario's own (shaped and prefiltered) references over
@@ -11,7 +11,7 @@ on the scenario as it will run:
   and on the elevation the ballast move K_b |target - initial| (the start's ballast torque is trimmed).
 
 It is compared with what the law opposes at the edge of its layer, (eta2 + eta1 Phi)/(1 - k),
-eta_j = a_n lambda_j (:func:`ricsmc.control.design.boundary_layer_cover`). Laws without both a RIC gain and a
+eta_j = a_n lambda_j (:func:`ricsmc.synthesis.design.boundary_layer_cover`). Laws without both a RIC gain and a
 boundary layer (``lambda1``, ``boundary_layer``) have no such rule and are refused with a clear error.
 """
 
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._config import ConfigError
-from ..control.design import boundary_layer_cover, lumped_uncertainty_bound
-from ..control.reference import ReferenceStream
 from ..scenario import Scenario
+from ..synthesis.design import boundary_layer_cover, lumped_uncertainty_bound
+from ..synthesis.reference import ReferenceStream
 
 __all__ = ["AxisSizing", "boundary_layer_sizing", "reference_extremes"]
 

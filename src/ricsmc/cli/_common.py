@@ -35,7 +35,7 @@ EXIT_INTERRUPTED = 130
 
 def _version(value: bool) -> None:
     if value:
-        from .. import __version__
+        from .._version import __version__
 
         console.print(f"ricsmc {__version__}", highlight=False)
         raise typer.Exit()

@@ -1,4 +1,4 @@
-"""``ricsmc compare``: several controllers on one scenario over the same seeds (:mod:`ricsmc.report.compare`)."""
+"""``ricsmc compare``: several controllers on one scenario over the same seeds (:mod:`ricsmc.studies.compare`)."""
 
 from __future__ import annotations
 
@@ -52,9 +52,9 @@ def compare(
     ] = None,
 ) -> None:
     """Run every named controller on SCENARIO over N paired seeds; write a ranked table, overlays and HTML."""
-    from ..report.compare import TIME_COLUMN
-    from ..report.compare import compare as run_compare
     from ..scenario import load_scenario
+    from ..studies.compare import TIME_COLUMN
+    from ..studies.compare import compare as run_compare
 
     n = _int_option("--seeds", seeds, 1, MAX_SEEDS)
     w = None if workers is None else _int_option("--workers", workers, 1, MAX_WORKERS)

@@ -50,7 +50,7 @@ def paper(
     sigma, bands over seeds, Bode plots, claims.csv with intervals, metrics.csv, report.html. A folder
     holding the same plan is resumed; 200 seeds: --seeds 200 (about 6 times the ensemble time of 32).
     """
-    from ..report.study import paper_sections, run_paper_study
+    from ..studies.paper import paper_sections, run_paper_study
 
     try:
         from ..ident._output import read_plant_file

@@ -187,6 +187,6 @@ def scenarios() -> None:
 @app.command()
 def version() -> None:
     """Print the ricsmc version."""
-    from .. import __version__
+    from .._version import __version__
 
     console.print(f"ricsmc {__version__}", highlight=False)

@@ -36,7 +36,7 @@ def toml_value(v: Any) -> str:
 
 def write_params(result: Any, path: str | Path) -> Path:
     """Write the identified record of ``result`` (:class:`~ricsmc.ident.IdentResult`) to ``path``."""
-    from .. import __version__
+    from .._version import __version__
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

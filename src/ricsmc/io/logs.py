@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_log", "read_log", "read_result", "LogReadError", "log_metadata", "stream_metadata", "embedded_inputs",
+__all__ = ["write_log", "read_log", "LogReadError", "log_metadata", "stream_metadata", "embedded_inputs",
            "materialize_inputs", "FORMATS", "MAX_EMBED_BYTES"]  # fmt: skip
 
 FORMATS = ("parquet", "csv", "mat")
@@ -54,6 +54,19 @@ def _json_float(v: Any) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return str(v)  # "nan", "inf", "-inf": JSON has no such numbers
     return v
+
+
+def _plain(v: Any) -> Any:
+    """``v`` with numpy arrays and scalars turned into JSON values (dicts and sequences recursively)."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float):
+        return _json_float(v)
+    return v if isinstance(v, (bool, int, str)) or v is None else str(v)
 
 
 def _csv_paths(d: Any, prefix: str = "") -> list[tuple[str, str]]:
@@ -112,7 +125,7 @@ def materialize_inputs(scenario: dict[str, Any], inputs: dict[str, Any], folder:
 
 def log_metadata(result: Any, every: int = 1) -> dict[str, Any]:
     """Metadata of a result (plain JSON-serialisable values, keys without prefix)."""
-    from .. import __version__
+    from .._version import __version__
 
     scenario = result.scenario.to_dict()
     return {
@@ -121,6 +134,7 @@ def log_metadata(result: Any, every: int = 1) -> dict[str, Any]:
         "version": __version__,
         "controller": result.controller,
         "law": getattr(result, "law", ""),
+        "law_info": _plain(getattr(result, "law_info", {})),
         "profile": result.true_plant.profile,
         "status": result.status,
         "message": result.message,
@@ -315,62 +329,11 @@ def _unjson(v: Any) -> Any:
     return v
 
 
-def read_result(path: str | Path) -> Any:
-    """Rebuild a :class:`~ricsmc.sim.result.SimResult` from a log (no re-simulation).
+def __getattr__(name: str) -> Any:
+    """``read_result`` moved to :func:`ricsmc.sim.result.read_result` (alias kept; CHANGELOG.md, 0.3): the log
+    module reads files, the result record lives with the simulator."""
+    if name == "read_result":
+        import importlib
 
-    The result has the logged rows (decimated as written), the resolved scenario, the true plant and the
-    full-rate metrics stored at the time of the run, so figures, metrics and reports work on it unchanged.
-    """
-    cols, meta = read_log(path)
-    for key in ("scenario", "true_plant", "controller", "status"):
-        if key not in meta:
-            raise LogReadError(f"{path}: not a ricsmc log: metadata key {key!r} missing")
-    from .._config import ConfigError
-
-    try:
-        return _result(cols, meta)
-    except ConfigError as exc:  # an embedded scenario or plant that no longer validates (edited, corrupted)
-        raise LogReadError(f"{path}: its embedded configuration is not valid: {exc}") from None
-    except (KeyError, TypeError, AttributeError, IndexError, ValueError) as exc:  # metadata of the wrong shape
-        raise LogReadError(f"{path}: its metadata does not describe a run ({type(exc).__name__}: "
-                           f"{str(exc)[:200]})") from None  # fmt: skip
-
-
-def _result(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> Any:
-    from .._config import build
-    from ..laws._spec import ND
-    from ..plants import get_profile
-    from ..scenario import scenario_from_dict
-    from ..sim.result import SimResult
-
-    sc = scenario_from_dict(meta["scenario"])
-    prof = get_profile(meta["true_plant"].get("profile", "ce150"))
-    true_p = build(prof.params_type, meta["true_plant"], "true_plant")
-    n = cols["t"].shape[0]
-
-    def col(name: str) -> np.ndarray:
-        return np.asarray(cols[name], dtype=np.float64) if name in cols else np.full(n, np.nan)
-
-    ref = np.zeros((n, 3, 3))
-    ref[:, 0, 0], ref[:, 0, 1], ref[:, 0, 2] = col("psi_ref"), col("dpsi_ref"), col("ddpsi_ref")
-    ref[:, 1, 0], ref[:, 1, 1], ref[:, 1, 2] = col("phi_ref"), col("dphi_ref"), col("ddphi_ref")
-    ref[:, 2, 0] = col("u3_ref")
-    diag = np.full((n, 2, ND), np.nan)
-    for j, name in enumerate(("sigma", "dhat", "tau_cmd", "rate_hat")):
-        diag[:, 0, j], diag[:, 1, j] = col(f"{name}_psi"), col(f"{name}_phi")
-    x = np.column_stack([col(f"x_{s}") for s in prof.state_names])
-    metrics = [{k: _unjson(v) for k, v in r.items()} for r in meta.get("metrics", [])]
-    windows = [{k: _unjson(v) for k, v in r.items()} for r in meta.get("window_metrics", [])]
-    steps = [{k: _unjson(v) for k, v in r.items()} for r in meta.get("step_metrics", [])]
-    return SimResult(
-        t=col("t"), ref=ref, y=np.column_stack([col("psi_meas"), col("phi_meas")]), x=x,
-        u=np.column_stack([col("u1"), col("u2"), col("u3")]), diag=diag,
-        torques=np.column_stack([col(s) for s in prof.torque_names]),
-        stops=np.asarray(cols["stop"] if "stop" in cols else np.zeros(n), dtype=np.int64), scenario=sc,
-        controller=str(meta["controller"]), seed=int(meta.get("seed", sc.seed)), true_plant=true_p,
-        delta=dict(meta.get("delta", {})), status=str(meta["status"]), message=str(meta.get("message", "")),
-        events=[(float(t), str(m)) for t, m in meta.get("events", [])], log_every=int(meta.get("every", 1)),
-        law=str(meta.get("law", "")), metrics=metrics, status_reasons=list(meta.get("status_reasons", [])),
-        window_metrics=windows, step_metrics=steps,
-        torque_names=prof.torque_names,
-    )  # fmt: skip
+        return importlib.import_module("ricsmc.sim.result").read_result
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

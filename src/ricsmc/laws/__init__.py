@@ -2,17 +2,21 @@
 
 A law module owns its config record (TOML ``[controllers.NAME]`` with ``kind = "..."``), its
 ``design(cfg, model, Ts) -> Design`` and its ``step`` (contract in :mod:`ricsmc.laws._spec`), and exports
-one :class:`Law` named ``LAW``. Adding a law is one module plus one line in ``_MODULES`` (and a preset).
+one :class:`Law` named ``LAW``. Adding a law is one module plus one line in ``_MODULES`` (and a preset); a law
+defined outside the package is one module plus :func:`register_law` (docs/architecture.md).
 """
 
 from __future__ import annotations
 
 import importlib
+import sys
+from pathlib import Path
 
 from .._config import ConfigError, short_repr
 from ._spec import DIAG_NAMES, ND, Design, DesignModel, Law
 
-__all__ = ["get_law", "law_kinds", "all_laws", "Law", "Design", "DesignModel", "ND", "DIAG_NAMES"]
+__all__ = ["get_law", "law_kinds", "all_laws", "register_law", "registrations", "restore_registrations", "Law",
+           "Design", "DesignModel", "ND", "DIAG_NAMES"]  # fmt: skip
 
 #: law kind -> module defining ``LAW``
 _MODULES: dict[str, str] = {
@@ -28,6 +32,7 @@ _MODULES: dict[str, str] = {
     "mpc": "ricsmc.laws.mpc",
 }
 
+_SHIPPED = dict(_MODULES)
 _CACHE: dict[str, Law] = {}
 
 
@@ -51,3 +56,59 @@ def get_law(kind: str, path: str = "kind") -> Law:
 def all_laws() -> list[Law]:
     """Every registered law (imports each module)."""
     return [get_law(k) for k in _MODULES]
+
+
+def register_law(module: str, kind: str | None = None, *, replace: bool = False) -> Law:
+    """Register the law defined by ``LAW`` in the importable module ``module`` (absolute import path, e.g. a
+    module of another package) under its kind, and return it.
+
+    The module is imported now and its ``LAW`` checked: a :class:`Law` whose ``module`` is ``module`` (the compiled
+    loop binds its ``step`` by that import path) and whose kind is ``kind`` when given. A kind already registered
+    is refused unless ``replace``. After registration the kind works wherever a shipped one does: in a
+    scenario's ``[controllers.NAME]``, ``simulate``, ensembles (workers import the module by its path) and the CLI.
+    """
+    if not isinstance(module, str) or not module:
+        raise ConfigError(f"register_law: module must be an import path, got {short_repr(module)}")
+    try:
+        law = importlib.import_module(module).LAW
+    except (ImportError, AttributeError) as exc:
+        raise ConfigError(f"register_law: {module!r} must be importable and define LAW ({exc})") from None
+    if not isinstance(law, Law):
+        raise ConfigError(f"register_law: {module}.LAW must be a ricsmc.laws.Law, got {type(law).__name__}")
+    if kind is not None and law.kind != kind:
+        raise ConfigError(f"register_law: {module}.LAW has kind {law.kind!r}, expected {kind!r}")
+    if law.module != module:
+        raise ConfigError(f"register_law: {module}.LAW.module must be {module!r} (the compiled loop imports the "
+                          f"step from there), got {law.module!r}")  # fmt: skip
+    if law.kind in _MODULES and _MODULES[law.kind] != module and not replace:
+        raise ConfigError(f"register_law: kind {law.kind!r} is already registered by {_MODULES[law.kind]}")
+    _MODULES[law.kind] = module
+    _CACHE[law.kind] = law
+    return law
+
+
+def registrations() -> tuple[tuple[str, str, str], ...]:
+    """(kind, module, import root) of every law registered by :func:`register_law` beyond the shipped ones: what
+    a worker process needs to register them again (ensembles pass it along). The import root is the folder that
+    holds the module's top-level package, so that a worker whose ``sys.path`` lacks it can still import it."""
+    out = []
+    for kind, module in _MODULES.items():
+        if _SHIPPED.get(kind) == module:
+            continue
+        top = sys.modules.get(module.partition(".")[0])
+        f = getattr(top, "__file__", None)
+        root = ""
+        if f:
+            p = Path(f).resolve().parent
+            root = str(p.parent if Path(f).name == "__init__.py" else p)
+        out.append((kind, module, root))
+    return tuple(out)
+
+
+def restore_registrations(regs: tuple[tuple[str, str, str], ...]) -> None:
+    """Register ``regs`` (from :func:`registrations` of another process) in this one."""
+    for kind, module, root in regs:
+        if root and root not in sys.path:
+            sys.path.append(root)
+        if _MODULES.get(kind) != module:
+            register_law(module, kind, replace=True)

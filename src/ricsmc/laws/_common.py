@@ -6,7 +6,7 @@ import math
 from typing import Any
 
 from .._config import ConfigError
-from ..control.estimator import velocity_filter_limit
+from ..synthesis.estimator import velocity_filter_limit
 
 __all__ = ["check_velocity_filter", "preload_sigma", "sliding_band", "AXES"]
 

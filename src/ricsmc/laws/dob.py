@@ -9,7 +9,7 @@ tau_m is the optional model part (``compensate_model``): the nominal gravity tor
 and the main rotor's reaction torque (49) on the azimuth (:mod:`ricsmc.laws._baseline`); without it
 (the standard DOB of §4) d lumps gravity, friction, coupling and the model error. With d_hat = d the error
 obeys e'' + 2 zeta w e' + w^2 e = 0: the configured poles. e' is the filtered derivative of the measured
-angle (:mod:`ricsmc.control.estimator`) minus the exact reference rate.
+angle (:mod:`ricsmc.synthesis.estimator`) minus the exact reference rate.
 
 **The Q filter** is binomial of relative degree n >= 2, so that Q s^2 is proper and the DOB needs no
 differentiation: both chains (on q and on u = tau_applied - tau_m) are the companion realisation of Q,
@@ -39,7 +39,7 @@ from numba import njit
 
 from .._config import ConfigError, param
 from ..actuator import FB_TAU, ActuatorDesign
-from ..control.estimator import velocity_filter_update
+from ..synthesis.estimator import velocity_filter_update
 from ._baseline import NF, NFS, ff_advance, ff_design, ff_gravity, ff_reaction
 from ._common import AXES, check_velocity_filter
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable

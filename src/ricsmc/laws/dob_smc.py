@@ -20,8 +20,8 @@ from numba import njit
 
 from .._config import param
 from ..actuator import FB_TAU, ActuatorDesign
-from ..control.estimator import velocity_filter_update
-from ..control.surface import switching
+from ..synthesis.estimator import velocity_filter_update
+from ..synthesis.surface import switching
 from ._common import check_velocity_filter, sliding_band
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable
 

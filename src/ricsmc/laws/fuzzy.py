@@ -1,6 +1,6 @@
 """Law ``fuzzy``: fuzzy PD + I per axis (zero-order Takagi-Sugeno), with the PID's model feed-forward.
 
-Per axis, with e = q - q_ref and e' = v_hat - q'_ref (filtered derivative, :mod:`ricsmc.control.estimator`)::
+Per axis, with e = q - q_ref and e' = v_hat - q'_ref (filtered derivative, :mod:`ricsmc.synthesis.estimator`)::
 
     x = e / E,  y = e' / E'                            normalised inputs, clipped to [-1, 1]
     tau = tau_ff - U F(x, y) - Ki int e                fuzzy PD plus a linear integral
@@ -40,7 +40,7 @@ from numba import njit
 
 from .._config import param
 from ..actuator import FB_TAU, ActuatorDesign
-from ..control.estimator import velocity_filter_update
+from ..synthesis.estimator import velocity_filter_update
 from ._baseline import NF, NFS, ff_advance, ff_design, ff_gravity, ff_reaction
 from ._common import check_velocity_filter
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable

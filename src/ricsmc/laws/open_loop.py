@@ -36,7 +36,7 @@ class OpenLoopConfig:
 def schedule_table(cfg: OpenLoopConfig, path: str = "openloop") -> np.ndarray:
     """(M, 4) breakpoint table [t, u1, u2, u3] of the schedule, validated."""
     if cfg.csv_path:
-        from ..control.reference import check_csv_file
+        from ..synthesis.reference import check_csv_file
 
         f = check_csv_file(cfg.csv_path, path)
         try:

@@ -10,7 +10,7 @@ optionally, part of the motor lag)::
 q_g is the reference elevation (``gravity = "reference"``, a feed-forward) or the measured one
 (``"measured"``, a compensation that removes the gravity stiffness from the loop); r is the reaction input
 (:mod:`ricsmc.laws._baseline`). The derivative is the project's filtered derivative
-(:mod:`ricsmc.control.estimator`) of the measured angle; the reference rate is exact.
+(:mod:`ricsmc.synthesis.estimator`) of the measured angle; the reference rate is exact.
 
 **Gains by pole placement** on the axis linearised at rest at the design elevation psi_d
 (:func:`ricsmc.laws._baseline.axis_bodies`: a q'' + b q' + k q = tau from :func:`ricsmc.linearize.linearize`;
@@ -41,7 +41,7 @@ from numba import njit
 
 from .._config import ConfigError, param
 from ..actuator import FB_TAU, ActuatorDesign
-from ..control.estimator import velocity_filter_update
+from ..synthesis.estimator import velocity_filter_update
 from ._baseline import NF, NFS, axis_bodies, closed_loop_poles, ff_advance, ff_design, ff_gravity, ff_reaction
 from ._common import AXES, check_velocity_filter
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable

@@ -6,7 +6,7 @@ filtered derivative of the angle and the integral of the error (no state observe
     u = u0 - F_p o + w,    o = (y - q_ref, v_f - dq_ref)        (4 outputs, both axes: a MIMO gain)
     w(k+1) = w(k) - Ts F_z (y(k) - q_ref(k))                    (the integral, velocity form)
 
-v_f is the second-order filtered derivative of :mod:`ricsmc.control.estimator` (cutoff ``velocity_cutoff``,
+v_f is the second-order filtered derivative of :mod:`ricsmc.synthesis.estimator` (cutoff ``velocity_cutoff``,
 damping ``velocity_damping``); F = [F_p F_z] is 2 x 6.
 
 **Design.** At each design elevation the nominal twin linearised by :func:`ricsmc.linearize.linearize`
@@ -43,7 +43,7 @@ from numba import njit
 
 from .._config import ConfigError, param
 from ..actuator import ActuatorDesign
-from ..control.estimator import velocity_filter_update
+from ..synthesis.estimator import velocity_filter_update
 from ._common import check_velocity_filter
 from ._linear import PlantModel, bryson, lerp, schedule_models, segment
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable

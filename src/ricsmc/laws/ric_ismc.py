@@ -21,8 +21,8 @@ from numba import njit
 
 from .._config import param
 from ..actuator import FB_SIDE, ActuatorDesign
-from ..control.estimator import velocity_filter_update
-from ..control.surface import sliding_variable, switching
+from ..synthesis.estimator import velocity_filter_update
+from ..synthesis.surface import sliding_variable, switching
 from ._common import check_velocity_filter, preload_sigma, sliding_band
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable
 

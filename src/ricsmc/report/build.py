@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from ..laws._common import sliding_band
 from ..metrics import METRIC_COLUMNS, STEP_KEYS, compute_metrics
 from ..sim.result import SimResult
 from . import figures as F
@@ -219,15 +218,12 @@ def error_bands(ens: Any, folder: Path, q: Sequence[float] = (5.0, 50.0, 95.0)) 
 
 
 def sigma_bands(r: SimResult) -> list[float]:
-    """The sliding band of each axis of a run's law (``ricsmc.laws._common.sliding_band`` of the controller's
-    configuration in the logged scenario: the boundary layer, or 5 lambda2 Ts with sgn); NaN without one."""
-    try:
-        cfg = r.scenario.controller_config(r.controller)
-    except Exception:
+    """The sliding band of each axis of a run's law, as its design stated it in the log (``law_info``'s
+    ``sigma_band``: the boundary layer, or 5 lambda2 Ts with sgn); NaN for a law without one."""
+    band = r.law_info.get("sigma_band")
+    if band is None or len(band) != 2:
         return [math.nan, math.nan]
-    if not (hasattr(cfg, "boundary_layer") and hasattr(cfg, "lambda2")):
-        return [math.nan, math.nan]
-    return [float(v) for v in sliding_band(cfg, r.Ts)]
+    return [float(v) for v in band]
 
 
 # ------------------------------------------------------------------------------------------------ tables
@@ -761,7 +757,7 @@ def build_report(
         No logs found, a file that is not a ricsmc log or ensemble table, a log missing columns, a bad
         ``study.json``, or a file it lists that is missing.
     """
-    from .. import __version__
+    from .._version import __version__
 
     note = log or (lambda _msg: None)
     notify = progress or (lambda _msg: None)
@@ -877,9 +873,9 @@ def _read_loops(path: Path) -> dict[str, Any]:
 
 def _copy_map(map_json: Path, out: Path) -> dict[str, Any]:
     """The map section (title, paragraph) and its figures copied next to the report."""
-    from ..analysis.paper_map import map_section
+    from .inputs import read_map
 
-    info = map_section(map_json.parent)  # reads paper_map.json (present: checked by find_inputs); no simulation
+    info = read_map(map_json)  # present: checked by find_inputs
     files = []
     for name in info["figures"]:
         src = map_json.parent / name
@@ -893,7 +889,7 @@ def _copy_map(map_json: Path, out: Path) -> dict[str, Any]:
 
 
 def _generic(files: list[Path], out: Path, note: Callable[[str], Any], notify: Callable[[str], Any]) -> ReportOutput:
-    from .. import __version__
+    from .._version import __version__
 
     results, paths = _read_generic(files)
     out.mkdir(parents=True, exist_ok=True)

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ..sim.ensemble import EnsembleResult
+from ..sim.ensemble_result import EnsembleResult
 from .inputs import Section
 from .verdicts import compare_paired, compare_worst, fraction_true
 

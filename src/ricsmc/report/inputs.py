@@ -7,7 +7,7 @@ A study folder looks like (every path in ``study.json`` is relative to the folde
     study/logs/zoom/{scenario}__{controller}__zoom.parquet  full-rate slice of a run ("zoom")
     study/logs/ensembles/{scenario}__{controller}.parquet   table of a seeded ensemble (EnsembleResult)
     study/logs/ensembles/{scenario}__{controller}/          its runs' logs at a coarse rate (percentile bands)
-    study/logs/loops.json                                   loop margins and Bode data (ricsmc.report.study)
+    study/logs/loops.json                                   loop margins and Bode data (ricsmc.studies.paper)
     study/map/paper_map.json ...                            the map (ricsmc.analysis.paper_map)
 
 ``study.json`` (``"format": "ricsmc.study/2"``) holds ``title``, ``version``, ``duration_scale``,
@@ -350,7 +350,7 @@ def load_log(path: Path) -> Any:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ..io.logs import read_result
+    from ..sim.result import read_result
 
     try:
         schema = pq.read_schema(path)
@@ -388,7 +388,7 @@ def read_ensemble_of(path: Path, scenario: str, controller: str) -> Any:
     (:class:`LogError` when it is not an ensemble table or holds another pair)."""
     import pyarrow as pa
 
-    from ..sim.ensemble import EnsembleResult
+    from ..sim.ensemble_result import EnsembleResult
 
     try:
         ens = EnsembleResult.read_parquet(path)
@@ -418,3 +418,17 @@ def _seed_text(seeds: Sequence[int]) -> str:
     if len(s) > 4:
         return f"[{s[0]}, {s[1]}, ..., {s[-1]}] ({len(s)} seeds)"
     return str(s)
+
+
+def read_map(path: Path) -> dict[str, Any]:
+    """The study's map section from its summary ``paper_map.json`` (written by
+    :func:`ricsmc.analysis.paper_map.paper_map`): ``title``, ``paragraph``, ``figures`` and ``csv`` file names.
+    A map written before 0.3 has no title or CSV list; the map's own names are used."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        return {"title": str(data.get("title", "Why the paper's gains fail: the map over the motor time constants")),
+                "figures": [str(f) for f in data["figures"]], "paragraph": str(data["paragraph"]),
+                "csv": [str(f) for f in data.get("csv", ("paper_map_grid.csv", "paper_map_runs.csv",
+                                                          "paper_map_diagonal.csv"))]}  # fmt: skip
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise LogError(f"{path}: not a readable map summary ({type(exc).__name__}: {str(exc)[:200]})") from None

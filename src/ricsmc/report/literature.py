@@ -1,10 +1,8 @@
 """The paper study's "literature baselines" section: every controller ranked on each section's sim scenario.
 
-Run phase (:func:`run_baselines`, called by :func:`ricsmc.report.study.run_study`): for each section of the
-plan, every feedback controller made for its profile (:func:`ricsmc.report.compare.default_controllers` of the
-section's sim scenario: on the CE 150 the paper's two laws in every configuration, the actuator-aware RIC-ISMC,
-and the baselines pid, dob, fuzzy, lqg, plq, mpc) runs over the same seeds with random uncertainty, exactly as
-``ricsmc compare`` runs them. Written next to the study's plan::
+Run phase (:func:`ricsmc.studies.literature.run_baselines`, called by :func:`ricsmc.studies.paper.run_study`):
+for each section of the plan, every feedback controller made for its profile runs over the same seeds with random
+uncertainty, exactly as ``ricsmc compare`` runs them. Written next to the study's plan::
 
     logs/baselines/baselines.json                     what was run: format, seeds, per section the scenario,
                                                       the controllers and their tables (relative paths)
@@ -12,7 +10,7 @@ and the baselines pid, dob, fuzzy, lqg, plq, mpc) runs over the same seeds with 
 
 Report phase (:func:`read_baselines`, :func:`baselines_blocks`, called by
 :func:`ricsmc.report.build.build_report`): the tables are read back, checked (scenario, controller, seeds),
-ranked by :func:`ricsmc.report.compare.rank_ensembles` -- the ranking of ``ricsmc compare``, the same code --
+ranked by :func:`ricsmc.report.ranking.rank_ensembles` -- the ranking of ``ricsmc compare``, the same code --
 and written as ``baselines_{section}.csv`` (the columns of ``compare.csv``) and an HTML section. No
 simulation: a report rebuilt by ``ricsmc report`` holds the same section.
 
@@ -22,16 +20,14 @@ A study folder without ``baselines.json`` (run with ``baseline_seeds = 0``, or o
 from __future__ import annotations
 
 import json
-import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..scenario import Scenario
-from .inputs import LogError, Section, load_ensemble
+from .inputs import LogError, load_ensemble
 
-__all__ = ["run_baselines", "read_baselines", "baselines_blocks", "BaselineSection", "BASELINES_DIR",
+__all__ = ["read_baselines", "table_path", "baselines_blocks", "BaselineSection", "BASELINES_DIR",
            "BASELINES_FILE", "BASELINES_FORMAT"]  # fmt: skip
 
 BASELINES_DIR = "baselines"
@@ -54,68 +50,15 @@ class BaselineSection:
     wall_time: float  # s, the run phase of this section's ensembles
 
 
-def _table(scenario: str, controller: str) -> str:
+def table_path(scenario: str, controller: str) -> str:
+    """Path of a baseline's ensemble table, relative to the study's log folder."""
     return f"{BASELINES_DIR}/{scenario}__{controller}.parquet"
-
-
-def run_baselines(
-    log_dir: Path,
-    sections: Sequence[Section],
-    scenarios: Mapping[str, Scenario],
-    seeds: Sequence[int],
-    *,
-    workers: int | None = None,
-    resume: bool = False,
-    log: Callable[[str], Any] = lambda _m: None,
-    notify: Callable[[str], Any] = lambda _m: None,
-) -> Path:
-    """Run every default controller of each section's sim scenario over ``seeds`` (module docstring) and write
-    the tables and ``baselines.json`` into ``log_dir/baselines``. With ``resume`` a table already holding the
-    same scenario, controller and seeds is kept."""
-    from ..sim.ensemble import simulate_many
-    from .compare import default_controllers
-
-    folder = log_dir / BASELINES_DIR
-    folder.mkdir(parents=True, exist_ok=True)
-    doc: dict[str, Any] = {"format": BASELINES_FORMAT, "seeds": [int(s) for s in seeds], "sections": []}
-    for sec in sections:
-        sc = scenarios[sec.sim]
-        names = default_controllers(sc)
-        t0 = time.perf_counter()
-        tables: list[str] = []
-        entry: dict[str, Any] = {"section": sec.name, "title": sec.title, "scenario": sc.name, "controllers": names,
-                                 "tables": tables}  # fmt: skip
-        for name in names:
-            rel = _table(sc.name, name)
-            path = log_dir / rel
-            tables.append(rel)
-            what = f"{sc.name} / {name}"
-            if resume and path.is_file():
-                try:
-                    load_ensemble(path, sc.name, name, seeds)
-                    notify(f"reused baseline {what}: {rel}")
-                    log(f"reused baseline {what}: {rel}")
-                    continue
-                except LogError:
-                    pass
-            log(f"start baseline {what}: {len(seeds)} seeds, random uncertainty")
-            ens = simulate_many(sc, name, seeds=list(seeds), workers=workers, uncertainty="random")
-            ens.to_parquet(path)
-            msg = (f"baseline {what}: {ens.n_runs} runs in {ens.wall_time:.1f} s, {len(ens.failures())} did not "
-                   f"finish; {rel}")  # fmt: skip
-            log(msg)
-            notify(msg)
-        entry["wall_time"] = time.perf_counter() - t0
-        doc["sections"].append(entry)
-    path = folder / BASELINES_FILE
-    path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    return path
 
 
 def read_baselines(log_dir: Path) -> list[BaselineSection] | None:
     """The ranked sections of ``log_dir/baselines/baselines.json``, None when the study has none. Every table is
     checked to exist and to hold its scenario, controller and the listed seeds (:class:`LogError` otherwise)."""
-    from .compare import rank_ensembles
+    from .ranking import rank_ensembles
 
     path = log_dir / BASELINES_DIR / BASELINES_FILE
     if not path.is_file():
@@ -158,7 +101,7 @@ def csv_name(section: str) -> str:
 def baselines_blocks(secs: Sequence[BaselineSection], out: Path) -> list[str]:
     """The report's "Literature baselines" section; writes ``baselines_{section}.csv`` into ``out``."""
     from . import html as H
-    from .compare import ranking_blocks, write_csv
+    from .ranking import ranking_blocks, write_csv
 
     if not secs:
         return []
@@ -169,7 +112,7 @@ def baselines_blocks(secs: Sequence[BaselineSection], out: Path) -> list[str]:
         "actuator-aware RIC-ISMC, and the baselines of the CE 150 literature: PID, DOB control, fuzzy PD+I, LQG, "
         "optimal output LQ (PLQ) and MPC (docs/baselines.md, docs/baselines_model_based.md) -- on the section's "
         f"sim scenario over the same {n} seeds ({secs[0].seeds[0]}..{secs[0].seeds[-1]}, random uncertainty at the "
-        "scenario's level: paired runs), ranked as <code>ricsmc compare</code> ranks them (ricsmc.report.compare: "
+        "scenario's level: paired runs), ranked as <code>ricsmc compare</code> ranks them (ricsmc.studies.compare: "
         "unfinished runs first, then the median total IAE; paired verdicts with a 5 % margin). Read from "
         "logs/baselines/ (no simulation in the report phase).</p>"
     ]

@@ -27,8 +27,7 @@ import numpy as np
 
 from .._config import ConfigError
 from ..plants import profile_names
-from ..sim._ensemble_result import METRIC_UNITS
-from ..sim.ensemble import EnsembleResult
+from ..sim.ensemble_result import METRIC_UNITS, EnsembleResult
 
 __all__ = ["RobustTargets", "Target", "TargetResult", "VertexMap", "targets_for", "vertex_table", "vertex_map",
            "map_rows", "csv_text", "render_markdown", "render_html", "row_label", "reproduce_args", "summary_rows",

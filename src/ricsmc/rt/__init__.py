@@ -3,7 +3,7 @@
 :func:`run_realtime` runs a scenario's controller against a backend (:mod:`ricsmc.rt.backends`: the compiled
 twin, a UDP twin server, or a Humusoft MF624 card through Linux UIO) and streams a log in the simulator's
 format with timing columns added. ``docs/realtime.md`` describes the loop, the safety behaviour and the
-protocol. Names are imported lazily, so that :mod:`ricsmc.scenario` can import :mod:`ricsmc.rt.config`.
+protocol. Names are imported lazily (the records of the ``[realtime]`` table are :mod:`ricsmc.rtconfig`).
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ def rt_result(run: Any, t: np.ndarray, R: np.ndarray, Y: np.ndarray, X: np.ndarr
     sim = SimResult(
         t=t, ref=R, y=Y, x=X, u=U, diag=D, torques=prof.torques(run.true_p, t, X, U, dt), stops=STOP, scenario=sc,
         controller=ctrl.name, seed=run.seed, true_plant=run.true_p, delta=run.delta, log_every=run.log_every,
-        law=ctrl.kind, torque_names=prof.torque_names,
+        law=ctrl.kind, torque_names=prof.torque_names, law_info=ctrl.design.info,
     )  # fmt: skip
     return RtResult(sim, timing)
 

@@ -35,7 +35,7 @@ import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,9 @@ class Spec:
     worker_init: Callable[[], None] | None = None
     #: per run index, the uncertainty of a design (vertices, LHS draws: ``mode = "given"``); None: the scenario's
     draws: tuple[UncertaintyConfig, ...] | None = None
+    #: laws registered from outside the package in the caller (:func:`ricsmc.laws.register_law`), registered
+    #: again in each worker process before its first run
+    laws: tuple[tuple[str, str, str], ...] = field(default_factory=lambda: _registrations())
 
     def scenario_of(self, run: int) -> Scenario:
         """The scenario of run ``run``: the ensemble's, with the run's design row as its uncertainty."""
@@ -163,8 +166,18 @@ def _warm(spec: Spec) -> None:
         return
 
 
+def _registrations() -> tuple[tuple[str, str, str], ...]:
+    from ..laws import registrations
+
+    return registrations()
+
+
 def run_chunk(spec: Spec, pairs: Pairs) -> list[RunRecord]:
     """The records of one chunk, in order."""
+    if spec.laws:
+        from ..laws import restore_registrations
+
+        restore_registrations(spec.laws)
     _warm(spec)
     return [run_one(spec, run, seed) for run, seed in pairs]
 

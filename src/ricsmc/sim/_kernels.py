@@ -23,7 +23,8 @@ import numpy as np
 from numba import njit
 
 from ricsmc.actuator import actuator_step
-from ricsmc.sim._metrics_kernel import metrics_stop, metrics_update
+from ricsmc.blocks.metrics_kernel import metrics_stop, metrics_update
+from ricsmc.blocks.prefilter import prefilter_recurrence
 
 # isort: off
 # <bindings>
@@ -126,7 +127,7 @@ def run_chunk(k0, m, ts, n_sub, x, kp, xmax, P, S, ap, ast, fb, R, DT, NOISE, re
     """Run periods k0 .. k0+m-1 in place (x, S, ast, fb, M); log every ``every``-th period from row 0.
 
     R (m, 3, 3) references, DT (3 m n_sub, 2) stage torques, NOISE (m, 2) angle noise [rad], M the metrics
-    accumulators (:mod:`ricsmc.sim._metrics_kernel`). Returns the number of periods completed; ``info[0]``
+    accumulators (:mod:`ricsmc.blocks.metrics_kernel`). Returns the number of periods completed; ``info[0]``
     holds the status (OK when all m ran).
     """
     nx = x.shape[0]
@@ -253,15 +254,8 @@ def openloop_outputs(x0, U, kp, xmax, h, n_sub, Y):
 
 @njit(cache=CACHE)
 def prefilter_run(ad, bd, x, r, out):
-    """Reference prefilter recurrence x <- ad x + bd r_k over a chunk; out[k] = x before the update."""
-    for k in range(r.shape[0]):
-        out[k, 0] = x[0]
-        out[k, 1] = x[1]
-        out[k, 2] = x[2]
-        xn0 = ad[0, 0] * x[0] + ad[0, 1] * x[1] + ad[0, 2] * x[2] + bd[0] * r[k]
-        xn1 = ad[1, 0] * x[0] + ad[1, 1] * x[1] + ad[1, 2] * x[2] + bd[1] * r[k]
-        xn2 = ad[2, 0] * x[0] + ad[2, 1] * x[1] + ad[2, 2] * x[2] + bd[2] * r[k]
-        x[0], x[1], x[2] = xn0, xn1, xn2
+    """Reference prefilter recurrence over a chunk (:func:`ricsmc.blocks.prefilter.prefilter_recurrence`)."""
+    prefilter_recurrence(ad, bd, x, r, out)
 
 
 @njit(cache=CACHE)

@@ -23,7 +23,7 @@ import numpy as np
 from .._config import ConfigError
 from ..scenario import Scenario, UncertaintyConfig, load_scenario
 from . import _ensemble_workers as W
-from ._ensemble_result import EnsembleResult, build_columns
+from .ensemble_result import EnsembleResult, build_columns
 
 __all__ = ["simulate_many", "EnsembleResult", "UNCERTAINTY_MODES", "MAX_CHUNK", "resolve_seeds"]
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,7 +12,7 @@ from ..laws._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU
 from ..plants import get_profile
 from ..plants.ce150 import TORQUE_NAMES
 
-__all__ = ["SimResult", "TORQUE_NAMES", "SimulationError", "STATUSES", "FINISHED"]
+__all__ = ["SimResult", "TORQUE_NAMES", "SimulationError", "STATUSES", "FINISHED", "read_result"]
 
 #: run statuses: ok; degraded (finished, but see ``status_reasons``; :mod:`ricsmc.status`); diverged; interrupted
 STATUSES = ("ok", "degraded", "diverged", "interrupted")
@@ -62,6 +63,9 @@ class SimResult:
     status_reasons: list[str] = field(default_factory=list)
     torque_names: tuple[str, ...] = TORQUE_NAMES
     law_state: np.ndarray | None = field(default=None, repr=False)  # controller state at the end of the run
+    #: what a report needs to know of the law, from its design (``Design.info``: gains, ``sigma_band`` per axis
+    #: for the sliding-mode laws, poles, margins); logged as metadata ``ricsmc.law_info``
+    law_info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def Ts(self) -> float:
@@ -135,3 +139,65 @@ class SimResult:
             cols[name] = self.torques[:, i]
         cols["stop"] = self.stops.astype(np.int8)
         return cols
+
+
+def read_result(path: str | Path) -> SimResult:
+    """Rebuild a :class:`~ricsmc.sim.result.SimResult` from a log (no re-simulation).
+
+    The result has the logged rows (decimated as written), the resolved scenario, the true plant and the
+    full-rate metrics stored at the time of the run, so figures, metrics and reports work on it unchanged.
+    """
+    from ..io.logs import LogReadError, read_log
+
+    cols, meta = read_log(path)
+    for key in ("scenario", "true_plant", "controller", "status"):
+        if key not in meta:
+            raise LogReadError(f"{path}: not a ricsmc log: metadata key {key!r} missing")
+    from .._config import ConfigError
+
+    try:
+        return _result(cols, meta)
+    except ConfigError as exc:  # an embedded scenario or plant that no longer validates (edited, corrupted)
+        raise LogReadError(f"{path}: its embedded configuration is not valid: {exc}") from None
+    except (KeyError, TypeError, AttributeError, IndexError, ValueError) as exc:  # metadata of the wrong shape
+        raise LogReadError(f"{path}: its metadata does not describe a run ({type(exc).__name__}: "
+                           f"{str(exc)[:200]})") from None  # fmt: skip
+
+
+def _result(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> SimResult:
+    from .._config import build
+    from ..io.logs import _unjson
+    from ..laws._spec import ND
+    from ..scenario import scenario_from_dict
+
+    sc = scenario_from_dict(meta["scenario"])
+    prof = get_profile(meta["true_plant"].get("profile", "ce150"))
+    true_p = build(prof.params_type, meta["true_plant"], "true_plant")
+    n = cols["t"].shape[0]
+
+    def col(name: str) -> np.ndarray:
+        return np.asarray(cols[name], dtype=np.float64) if name in cols else np.full(n, np.nan)
+
+    ref = np.zeros((n, 3, 3))
+    ref[:, 0, 0], ref[:, 0, 1], ref[:, 0, 2] = col("psi_ref"), col("dpsi_ref"), col("ddpsi_ref")
+    ref[:, 1, 0], ref[:, 1, 1], ref[:, 1, 2] = col("phi_ref"), col("dphi_ref"), col("ddphi_ref")
+    ref[:, 2, 0] = col("u3_ref")
+    diag = np.full((n, 2, ND), np.nan)
+    for j, name in enumerate(("sigma", "dhat", "tau_cmd", "rate_hat")):
+        diag[:, 0, j], diag[:, 1, j] = col(f"{name}_psi"), col(f"{name}_phi")
+    x = np.column_stack([col(f"x_{s}") for s in prof.state_names])
+    metrics = [{k: _unjson(v) for k, v in r.items()} for r in meta.get("metrics", [])]
+    windows = [{k: _unjson(v) for k, v in r.items()} for r in meta.get("window_metrics", [])]
+    steps = [{k: _unjson(v) for k, v in r.items()} for r in meta.get("step_metrics", [])]
+    return SimResult(
+        t=col("t"), ref=ref, y=np.column_stack([col("psi_meas"), col("phi_meas")]), x=x,
+        u=np.column_stack([col("u1"), col("u2"), col("u3")]), diag=diag,
+        torques=np.column_stack([col(s) for s in prof.torque_names]),
+        stops=np.asarray(cols["stop"] if "stop" in cols else np.zeros(n), dtype=np.int64), scenario=sc,
+        controller=str(meta["controller"]), seed=int(meta.get("seed", sc.seed)), true_plant=true_p,
+        delta=dict(meta.get("delta", {})), status=str(meta["status"]), message=str(meta.get("message", "")),
+        events=[(float(t), str(m)) for t, m in meta.get("events", [])], log_every=int(meta.get("every", 1)),
+        law=str(meta.get("law", "")), metrics=metrics, status_reasons=list(meta.get("status_reasons", [])),
+        window_metrics=windows, step_metrics=steps,
+        torque_names=prof.torque_names, law_info=dict(meta.get("law_info", {})),
+    )  # fmt: skip

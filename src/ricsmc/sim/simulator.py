@@ -19,13 +19,13 @@ import numpy as np
 from .._config import ConfigError
 from .._jit import kernel_module
 from ..actuator import ActuatorDesign, actuator_params, actuator_state
-from ..control.reference import ReferenceStream
 from ..disturbances import Disturbances, NoiseStream
 from ..laws import Design, DesignModel, Law, get_law
 from ..laws._spec import ND
 from ..metrics import MetricPlan
 from ..scenario import Scenario, perturb
 from ..status import judge
+from ..synthesis.reference import ReferenceStream
 from .resources import check_memory
 from .result import SimResult, SimulationError
 
@@ -293,7 +293,7 @@ def _rows(run: Run, lo: int, hi: int, bufs: tuple[np.ndarray, ...], t: np.ndarra
         t=t, ref=LR[lo:hi], y=LY[lo:hi], x=X, u=U, diag=LD[lo:hi],
         torques=prof.torques(run.true_p, t, X, U, run.disturbances.torque(t)), stops=LSTOP[lo:hi], scenario=sc,
         controller=ctrl.name, seed=run.seed, true_plant=run.true_p, delta=run.delta, log_every=run.log_every,
-        law=ctrl.kind, torque_names=prof.torque_names,
+        law=ctrl.kind, torque_names=prof.torque_names, law_info=ctrl.design.info,
     )  # fmt: skip
 
 

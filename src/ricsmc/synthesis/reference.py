@@ -200,9 +200,9 @@ def slew_limit(r: np.ndarray, x0: float, step: float, out: np.ndarray) -> float:
 
 
 def _default_run() -> Callable[..., None]:
-    from ..sim import _kernels
+    from ..blocks.prefilter import prefilter_run
 
-    return _kernels.prefilter_run
+    return prefilter_run
 
 
 def prefilter(r: np.ndarray, w: float, ts: float, q0: float) -> np.ndarray:

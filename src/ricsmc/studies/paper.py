@@ -43,12 +43,12 @@ import numpy as np
 
 from .._config import ConfigError
 from ..io.logs import write_log
+from ..report.build import VERTEX_DIR, build_report, is_vertex_entry
+from ..report.inputs import PLAN_FILE, EnsembleEntry, LogError, RunEntry, Section, StudyPlan
 from ..scenario import Scenario, load_scenario
 from ..sim.ensemble import simulate_many
 from ..sim.result import SimResult
 from ..sim.simulator import simulate
-from .build import VERTEX_DIR, build_report, is_vertex_entry
-from .inputs import PLAN_FILE, EnsembleEntry, LogError, RunEntry, Section, StudyPlan
 
 __all__ = [
     "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "ce150_section", "trms_section",
@@ -276,7 +276,7 @@ def _plan(
     """The plan; with ``vertices`` (resolved name -> scenario) one vertex ensemble per section's sim scenario and
     law of its :func:`vertex_pair` (the table under ``vertices/``, no run logs). A sim scenario without a box
     (level 0 or a profile without vertex parameters) is refused when ``strict``, else gets none."""
-    from .. import __version__
+    from .._version import __version__
 
     runs: list[RunEntry] = []
     ens: list[EnsembleEntry] = []
@@ -669,7 +669,7 @@ def _vertex_ensemble(
         log(f"interrupted vertices {what} (its runs are redone on resume)")
         raise
     ens.to_parquet(table)
-    from .vertices import vertex_map
+    from ..report.vertices import vertex_map
 
     vmap = vertex_map(ens)
     event(f"vertices {what}: {ens.n_runs} runs in {ens.wall_time:.1f} s ({ens.backend}), {len(ens.failures())} did "

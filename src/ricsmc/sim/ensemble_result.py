@@ -140,7 +140,7 @@ class EnsembleResult:
     # ------------------------------------------------------------------------------------------ Parquet
     def metadata(self) -> dict[str, Any]:
         """What the Parquet file stores beside the table (JSON values, keys without the ``ricsmc.`` prefix)."""
-        from .. import __version__
+        from .._version import __version__
 
         cfg = self.scenario.controller_config(self.controller)
         return {

@@ -1,0 +1,142 @@
+"""The architecture holds: one-way imports (import-linter contracts in pyproject.toml) and laws added from outside.
+
+Oracles:
+* the contracts themselves, checked by import-linter (a second program, reading every import, also those inside
+  functions) on the installed package;
+* a broken copy: the same package with one upward import added to a scratch module, which the same contracts
+  must reject with the layer named (a contract that cannot fail would pass it);
+* a law written outside the package: a constant-voltage law in a scratch module registered with
+  :func:`ricsmc.laws.register_law` must give, bit for bit, the run of the shipped ``open-loop`` law holding the
+  same voltages (two implementations of one input); in an ensemble, the worker processes (which register it
+  again) give the runs of this process.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ricsmc
+
+ROOT = Path(__file__).resolve().parents[1]
+LINT = Path(sys.executable).with_name("lint-imports")
+pytestmark = pytest.mark.skipif(
+    not LINT.is_file(), reason="import-linter is a dev dependency (pip install -e '.[dev]')"
+)
+
+
+def _lint(src: Path) -> subprocess.CompletedProcess[str]:
+    import os
+
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    return subprocess.run([str(LINT), "--config", str(ROOT / "pyproject.toml"), "--no-cache"], cwd=src,
+                          capture_output=True, text=True, env=env, timeout=300)  # fmt: skip
+
+
+def test_the_package_keeps_its_import_contracts() -> None:
+    out = _lint(Path(ricsmc.__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "0 broken" in out.stdout
+
+
+@pytest.mark.parametrize(
+    ("where", "line", "expected"),
+    [
+        ("io/_upward.py", "from ..sim import simulator  # noqa\n", "ricsmc.io is not allowed to import ricsmc.sim"),
+        ("report/_upward.py", "def f():\n    from ..sim.simulator import simulate  # noqa\n",
+         "ricsmc.report is not allowed to import ricsmc.sim.simulator"),
+        ("scenario_extra.py", "from .rt import loop  # noqa\n", None),  # a module outside every layer: allowed
+        ("plants/_upward.py", "from ..laws import get_law  # noqa\n",
+         "ricsmc.plants is not allowed to import ricsmc.laws"),
+    ],
+)  # fmt: skip
+def test_an_upward_import_breaks_a_contract(tmp_path: Path, where: str, line: str, expected: str | None) -> None:
+    pkg = tmp_path / "ricsmc"
+    shutil.copytree(Path(ricsmc.__file__).resolve().parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    (pkg / where).write_text(line, encoding="utf-8")
+    out = _lint(tmp_path)
+    if expected is None:
+        assert out.returncode == 0, out.stdout[-2000:]
+    else:
+        assert out.returncode != 0 and expected in out.stdout, out.stdout[-3000:]
+
+
+SCRATCH_LAW = '''
+"""A law from outside ricsmc: hold the start inputs (the trim voltages of a run that starts in equilibrium)."""
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ricsmc._config import param
+from ricsmc.actuator import ActuatorDesign
+from ricsmc.laws import Design, Law
+
+
+@dataclass(frozen=True)
+class HoldConfig:
+    kind: str = param("scratch-hold", doc="control law", choices=("scratch-hold",))
+    scale: float = param(1.0, "", 0.0, 2.0, "factor on the held inputs")
+
+
+def design(cfg, model, ts, path="controllers"):
+    return Design(np.array([cfg.scale * u for u in model.u0]), np.zeros(1), ActuatorDesign("voltage"))
+
+
+@njit
+def step(P, S, t, y, r, fb, cmd, diag):
+    cmd[0] = P[0]
+    cmd[1] = P[1]
+    cmd[2] = P[2]
+    for i in range(diag.shape[0]):
+        for c in range(diag.shape[1]):
+            diag[i, c] = np.nan
+
+
+LAW = Law(kind="scratch-hold", summary="hold the start inputs", config=HoldConfig, design=design, step=step,
+          compiled=True, module=__name__, feedback=False)
+'''
+
+
+def test_a_law_registered_from_outside_runs_like_the_shipped_law_of_the_same_input(tmp_path, monkeypatch) -> None:
+    from ricsmc import laws, load_scenario, simulate, simulate_many
+
+    (tmp_path / "scratch_hold_law.py").write_text(textwrap.dedent(SCRATCH_LAW), encoding="utf-8")
+    dup = SCRATCH_LAW.replace('"scratch-hold"', '"open-loop"').replace('("scratch-hold",)', '("open-loop",)')
+    (tmp_path / "scratch_dup_law.py").write_text(textwrap.dedent(dup), encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(laws, "_MODULES", dict(laws._MODULES))  # the registry is restored after the test
+    monkeypatch.setattr(laws, "_CACHE", dict(laws._CACHE))
+    with pytest.raises(ricsmc.ConfigError, match="must be importable"):
+        laws.register_law("no_such_module_here")
+    with pytest.raises(ricsmc.ConfigError, match="already registered"):
+        laws.register_law("scratch_dup_law")
+    with pytest.raises(ricsmc.ConfigError, match="kind 'scratch-hold', expected 'other'"):
+        laws.register_law("scratch_hold_law", "other")
+    law = laws.register_law("scratch_hold_law", "scratch-hold")
+    assert law is laws.get_law("scratch-hold") and "scratch-hold" in laws.law_kinds()
+    assert laws.registrations() == (("scratch-hold", "scratch_hold_law", str(tmp_path.resolve())),)
+
+    short = {"duration": 2.0}
+    sc = load_scenario("nominal", {**short, "controllers": {"hold": {"kind": "scratch-hold"}}})
+    mine = simulate(sc, "hold")
+    u0 = [float(v) for v in mine.u[0]]
+    ref = load_scenario("nominal", {**short, "controllers": {"ol": {
+        "kind": "open-loop", "times": [0.0], "u1": [u0[0]], "u2": [u0[1]], "u3": [u0[2]]}}})  # fmt: skip
+    theirs = simulate(ref, "ol")
+    assert mine.status == theirs.status == "ok" and mine.t.size == sc.n_periods
+    assert np.array_equal(mine.x, theirs.x) and np.array_equal(mine.u, theirs.u) and np.array_equal(mine.y, theirs.y)
+    assert np.all(mine.u == mine.u[0])  # held: the law's own definition
+
+    ens = simulate_many(sc, "hold", seeds=[1, 2], workers=2, uncertainty="random")  # workers register it again
+    assert bool(np.all(ens.finished)), ens.failures()
+    for i, seed in enumerate(ens.seeds):  # the worker processes ran what this process runs
+        one = simulate(ens.scenario, "hold", seed=int(seed))
+        by_axis = {row["axis"]: row["iae"] for row in one.metrics}
+        assert ens.column("iae", "psi")[i] == by_axis["psi"] and ens.column("iae", "phi")[i] == by_axis["phi"]
