@@ -144,3 +144,15 @@ def test_rt_reports_bad_input_naming_the_option(tmp_path):
     res = runner.invoke(app, ["rt", "nominal", "--backend", "mf624", "--set",
                               f"realtime.mf624.sysfs_root='{tmp_path}'", "--out", str(tmp_path)])  # fmt: skip
     assert res.exit_code == 2 and "no UIO device named mf624" in res.output
+
+
+def test_the_backend_help_lists_the_registered_backends():
+    """Oracle: the registry (each backend module's ``spec_syntax`` and name). The help of ``ricsmc rt`` keeps its
+    own text so that the command line does not import every backend at start (``ricsmc --version`` cold start);
+    this holds it to the registry's."""
+    from ricsmc.rt.backends import backend_names, backend_syntaxes
+
+    r = runner.invoke(app, ["rt", "--help"], env={"COLUMNS": "200"}, terminal_width=200)
+    assert r.exit_code == 0, r.output
+    assert " | ".join(backend_syntaxes()) in r.output
+    assert f"KIND the backend's: {', '.join(backend_names())}]" in r.output
