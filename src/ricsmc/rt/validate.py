@@ -59,11 +59,8 @@ def _fit(y: np.ndarray, ys: np.ndarray) -> dict[str, float]:
     }
 
 
-def validate_log(path: str | Path, out: str | Path | None = None, disturbances: bool = False,
-                 window_s: float = 0.0) -> ValidationReport:  # fmt: skip
-    """Simulate the twin on the inputs of the log at ``path``; figure to ``out`` (a .png path) when given."""
-    from .._jit import kernel_module
-    from ..disturbances import Disturbances
+def _read(path: str | Path, window_s: float) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    """The log's columns, its metadata and its embedded scenario, checked for what the validation needs."""
     from ..io.logs import materialize_inputs, read_log
     from ..scenario import scenario_from_dict
 
@@ -77,6 +74,16 @@ def validate_log(path: str | Path, out: str | Path | None = None, disturbances: 
         raise ValueError(f"--window must be >= 0 s, got {window_s:g}")
     with tempfile.TemporaryDirectory(prefix="ricsmc-validate-") as tmp:
         sc = scenario_from_dict(materialize_inputs(meta["scenario"], meta.get("inputs") or {}, tmp))
+    return cols, meta, sc
+
+
+def validate_log(path: str | Path, out: str | Path | None = None, disturbances: bool = False,
+                 window_s: float = 0.0) -> ValidationReport:  # fmt: skip
+    """Simulate the twin on the inputs of the log at ``path``; figure to ``out`` (a .png path) when given."""
+    from .._jit import kernel_module
+    from ..disturbances import Disturbances
+
+    cols, meta, sc = _read(path, window_s)
     prof = sc.profile
     every = int(meta.get("every", 1))
     t = np.asarray(cols["t"], dtype=np.float64)
