@@ -140,3 +140,27 @@ def test_a_law_registered_from_outside_runs_like_the_shipped_law_of_the_same_inp
         one = simulate(ens.scenario, "hold", seed=int(seed))
         by_axis = {row["axis"]: row["iae"] for row in one.metrics}
         assert ens.column("iae", "psi")[i] == by_axis["psi"] and ens.column("iae", "phi")[i] == by_axis["phi"]
+
+
+def _profile_literals(path: Path, names: set[str]) -> list[str]:
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [f"{path.name}:{n.lineno} {n.value!r}" for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and n.value in names]  # fmt: skip
+
+
+def test_no_module_outside_plants_names_a_profile(tmp_path: Path) -> None:
+    """Oracle: the syntax tree of every source file. A profile's name appears as a string only inside
+    ``ricsmc/plants/`` (its module, the registry and ``DEFAULT_PROFILE``); everything else asks the registry or
+    the profile record. A literal planted in a copy of a module is found (the check can fail)."""
+    from ricsmc.plants import profile_names
+
+    names = set(profile_names())
+    pkg = Path(ricsmc.__file__).resolve().parent
+    found = [hit for p in sorted(pkg.rglob("*.py")) if "plants" not in p.relative_to(pkg).parts
+             for hit in _profile_literals(p, names)]  # fmt: skip
+    assert found == [], found
+    planted = tmp_path / "planted.py"
+    planted.write_text('PROFILE = "ce150"\n', encoding="utf-8")
+    assert _profile_literals(planted, names) == ["planted.py:1 'ce150'"]

@@ -131,12 +131,12 @@ def test_params_file_is_accepted_by_the_twin_and_the_nominal_model(ce_result, tm
     assert nom.inertia[0] == ce_result.params.a_psi
     text = path.read_text()
     assert "K_b = 0.003  # estimated: not excited" in text
-    from ricsmc.studies.paper import _resolve, ce150_section
+    from ricsmc.studies.paper import _resolve, section_of
 
-    _, resolved = _resolve([ce150_section()], 0.01, table)
+    _, resolved = _resolve([section_of("ce150")], 0.01, table)
     assert all(s.plant.a1 == ce_result.params.a1 for s in resolved.values())
     with pytest.raises(Exception, match="profile 'trms-33-220'"):
-        _resolve([ce150_section()], 0.01, {"profile": "trms-33-220"})
+        _resolve([section_of("ce150")], 0.01, {"profile": "trms-33-220"})
 
 
 def test_report_written(ce_result, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

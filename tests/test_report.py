@@ -353,9 +353,9 @@ def test_the_trms_section_uses_a_tuned_trms_pair_only_when_the_trms_scenarios_de
     import ricsmc.studies.paper as study
     from ricsmc.scenario import load_scenario
 
-    sec = study.trms_section()
-    assert sec.configs == {"tuned": ("ric-ismc-tuned", "dob-smc-tuned")}
-    assert any("TRMS tuned pair" in n for n in sec.notes)
+    sec = study.section_of("trms-33-220")
+    assert sec.configs == {"tuned": ("ric-ismc-tuned", "dob-smc-tuned")} and sec.title == "TRMS 33-220 twin"
+    assert any("TRMS 33-220 twin tuned pair" in n for n in sec.notes)
     ce = load_scenario("paper-sim")
 
     def inherited(name, overrides=None):
@@ -366,6 +366,13 @@ def test_the_trms_section_uses_a_tuned_trms_pair_only_when_the_trms_scenarios_de
         return dataclasses.replace(sc, controllers=ctrls)
 
     monkeypatch.setattr(study, "load_scenario", inherited)
-    sec = study.trms_section()
+    sec = study.section_of("trms-33-220")
     assert sec.configs == {"retuned": ("ric-ismc-retuned", "dob-smc-retuned")}
-    assert any("no tuned TRMS pair" in n for n in sec.notes)
+    assert any("no tuned pair is defined for it" in n for n in sec.notes)
+    from ricsmc import ConfigError, plants
+
+    bare = dataclasses.replace(plants.get_profile("trms-33-220"), name="bare", paper_study=None)  # no section
+    monkeypatch.setitem(plants._CACHE, "bare", bare)
+    monkeypatch.setitem(plants._MODULES, "bare", "ricsmc.plants.trms")
+    with pytest.raises(ConfigError, match="'bare' has no section in the paper study; sections: ce150, trms-33-220"):
+        study.section_of("bare")

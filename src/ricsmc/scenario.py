@@ -25,8 +25,7 @@ from ._config import ConfigError, build, param, short_repr, to_dict
 from .disturbances import BallastConfig, SensorConfig, TorqueSteps, WindParams
 from .laws import get_law
 from .laws.open_loop import OpenLoopConfig
-from .plants import get_profile
-from .plants.ce150 import CE150Params
+from .plants import DEFAULT_PROFILE, get_profile
 from .rtconfig import RealtimeConfig
 from .status import StatusConfig
 from .synthesis.reference import AxisReference
@@ -103,7 +102,8 @@ class Scenario:
     seed: int = param(0, "", 0, 2**63 - 1, "seed of noise and random uncertainty draws")
     log_every: int = param(1, "", 1, 100_000, "log every N-th period (metrics always use every period)")
     controller: str = param(DEFAULT_CONTROLLER, doc="default controller name (see `ricsmc scenarios`)")
-    plant: Any = param(CE150Params(), doc="nominal plant parameters of the profile named by plant.profile")
+    plant: Any = param(get_profile(DEFAULT_PROFILE).params_type(),
+                       doc="nominal plant parameters of the profile named by plant.profile")  # fmt: skip
     wind: WindParams = param(WindParams())
     torque_steps: TorqueSteps = param(TorqueSteps())
     uncertainty: UncertaintyConfig = param(UncertaintyConfig())
@@ -342,7 +342,7 @@ def _build_controllers(data: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
 
 def _build_plant(data: dict[str, Any]) -> Any:
     table = _table(data, "plant")
-    name = table.get("profile", "ce150")
+    name = table.get("profile", DEFAULT_PROFILE)
     if not isinstance(name, str):
         raise ConfigError(f"plant.profile must be a string, got {short_repr(name)}")
     prof = get_profile(name)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ..plants.ce150 import HALF_PI, CE150Params
+from ..plants import DEFAULT_PROFILE, get_profile
 from ..scenario import Scenario, load_scenario
 from ..sim.simulator import simulate
 from ..synthesis.design import loop_margins
@@ -53,7 +53,10 @@ __all__ = [
 
 AXES = ("elevation", "azimuth")
 PRESET = "ric-ismc"
-S1_T = {"elevation": CE150Params().T1, "azimuth": CE150Params().T2}  # s, S1 motor constants (0.3, 0.25)
+HALF_PI = 0.5 * math.pi
+#: parameter record of the paper's rig (the default profile, the CE 150; its fields are the paper's symbols)
+RIG_PARAMS = get_profile(DEFAULT_PROFILE).params_type
+S1_T = {"elevation": RIG_PARAMS().T1, "azimuth": RIG_PARAMS().T2}  # s, S1 motor constants (0.3, 0.25)
 #: s: the *other* motor while an axis is swept, a tenth of its S1 value (T2 = 0.025 s for the elevation maps)
 OTHER_T = {"elevation": S1_T["azimuth"] / 10.0, "azimuth": S1_T["elevation"] / 10.0}
 TRACK_DEG = 1.0  # deg: "tracks" = every segment's ss_error and the residual oscillation within this
@@ -72,7 +75,7 @@ def _preset(cfg: Any = None) -> Any:
     return cfg if cfg is not None else load_scenario("nominal").controller_config(PRESET)
 
 
-def axis_loop(axis: str, plant: CE150Params | None = None, cfg: Any = None, psi_deg: float = PSI_HOLD_DEG,
+def axis_loop(axis: str, plant: Any = None, cfg: Any = None, psi_deg: float = PSI_HOLD_DEG,
               **changes: Any) -> AxisLoop:  # fmt: skip
     """One axis of law (50) on the CE 150 at Table I elevation ``psi_deg`` (the azimuth's trim follows it).
 
@@ -80,7 +83,7 @@ def axis_loop(axis: str, plant: CE150Params | None = None, cfg: Any = None, psi_
     ----------
     axis : str
         "elevation" or "azimuth".
-    plant : CE150Params, optional
+    plant : the paper rig's parameter record (:data:`RIG_PARAMS`, the CE 150's), optional
         The plant (default S1); the law's nominal model equals it (no uncertainty).
     cfg : RicIsmcConfig, optional
         The law's gains (default: the ``ric-ismc`` preset, the paper's).
@@ -90,7 +93,7 @@ def axis_loop(axis: str, plant: CE150Params | None = None, cfg: Any = None, psi_
     **changes
         Fields of :class:`~ricsmc.analysis.harmonic.AxisLoop` to override (e.g. ``T_motor=0.1``).
     """
-    p = plant if plant is not None else CE150Params()
+    p = plant if plant is not None else RIG_PARAMS()
     c = _preset(cfg)
     q = math.radians(psi_deg)
     i = _IDX[axis]

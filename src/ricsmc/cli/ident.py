@@ -72,10 +72,10 @@ def ident(
         prior_rec = None
         if prior is not None:
             from .._config import build
-            from ..plants import get_profile
+            from ..plants import DEFAULT_PROFILE, get_profile
 
             table = read_plant_file(prior)
-            prior_rec = build(get_profile(table.get("profile", "ce150")).params_type, table, "prior")
+            prior_rec = build(get_profile(table.get("profile", DEFAULT_PROFILE)).params_type, table, "prior")
         ga = GAConfig(population=population, generations=generations, seed=seed)
         de = DEConfig(popsize=max(1, population // 8), generations=generations, seed=seed)
         nw = 1 if dask else (workers or local_cores())

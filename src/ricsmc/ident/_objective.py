@@ -177,44 +177,36 @@ def simulate_block(block: Block, rec: Any, n_sub: int = 1) -> np.ndarray:
     return Y
 
 
+def _hook(profile: str, name: str) -> Any:
+    """The profile's identification hook ``name`` (ConfigError when the profile has none)."""
+    from ..plants import get_profile
+
+    fn = getattr(get_profile(profile), name)
+    if fn is None:
+        raise ConfigError(f"static experiments are not supported for profile {profile!r} (its record has no {name})")
+    return fn
+
+
 def steady_state(profile: str, rec: Any, u: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Plant state at rest at user angles ``y`` with the motors settled at the constant inputs ``u``."""
+    """Plant state at rest at user angles ``y`` with the motors settled at the constant inputs ``u``
+    (``PlantProfile.rest`` and ``settle_motors``)."""
     from ..plants import get_profile
 
     prof = get_profile(profile)
     x = prof.rest(rec, float(y[0]), float(y[1]), float(u[2]) if prof.has_ballast else 0.0)
-    if profile == "ce150":
-        from ..plants import ce150 as mc
-
-        u1 = min(max(u[0], rec.u1_min), rec.u1_max)
-        u2 = min(max(u[1], rec.u2_min), rec.u2_max)
-        x[mc.W1A] = x[mc.W1] = x[mc.ZR] = u1
-        x[mc.W2A] = x[mc.W2] = u2
-    elif profile == "trms-33-220":
-        from ..plants import trms as mt
-
-        u1 = min(max(u[0], rec.u1_min), rec.u1_max)
-        u2 = min(max(u[1], rec.u2_min), rec.u2_max)
-        x[mt.TAU1] = x[mt.ZR] = rec.k1 * u1 / rec.T10
-        x[mt.TAU2] = rec.k2 * u2 / rec.T20
-    else:  # pragma: no cover - a new profile needs its steady state here
-        raise ConfigError(f"static experiments are not supported for profile {profile!r}")
+    _hook(profile, "settle_motors")(rec, u, x)
     return x
 
 
 def inertias(profile: str, rec: Any, psi: float) -> tuple[float, float]:
-    """Inertias (elevation, azimuth) of the two axes at user elevation ``psi`` [rad]."""
-    if profile == "ce150":
-        a_phi = rec.a_psi * math.cos(psi) if rec.inertia_model == "sin" else rec.a_phi  # sin(psi_table + pi/2)
-        return rec.a_psi, a_phi
-    return rec.I1, rec.I2
+    """Inertias (elevation, azimuth) of the two axes at user elevation ``psi`` [rad] (``axis_inertias``)."""
+    return _hook(profile, "axis_inertias")(rec, psi)  # type: ignore[no-any-return]
 
 
 def torque_scale(profile: str, rec: Any) -> tuple[float, float]:
-    """S_c of the static residuals: the rotor torque of each axis at its upper input limit [N*m]."""
-    if profile == "ce150":
-        return rec.tau1(rec.u1_max), rec.tau2(rec.u2_max)
-    return rec.M1(rec.k1 * rec.u1_max / rec.T10), rec.M2(rec.k2 * rec.u2_max / rec.T20)
+    """S_c of the static residuals: the rotor torque of each axis at its upper input limit [N*m]
+    (``torque_scale`` of the profile)."""
+    return _hook(profile, "torque_scale")(rec)  # type: ignore[no-any-return]
 
 
 def _static_residual(block: Block, tscale: tuple[float, float], rec: Any, kp: Any) -> np.ndarray:

@@ -72,7 +72,7 @@ def write_params(result: Any, path: str | Path) -> Path:
 
 def read_plant_file(path: str | Path) -> dict[str, Any]:
     """The validated ``[plant]`` table of a parameter file (ConfigError naming the file and the problem)."""
-    from ..plants import get_profile
+    from ..plants import DEFAULT_PROFILE, get_profile
     from ..scenario import read_toml
 
     p = Path(path)
@@ -85,7 +85,7 @@ def read_plant_file(path: str | Path) -> dict[str, Any]:
     table = data.get("plant")
     if not isinstance(table, dict):
         raise ConfigError(f"plant file {str(p)!r} has no [plant] table")
-    name = table.get("profile", "ce150")
+    name = table.get("profile", DEFAULT_PROFILE)
     if not isinstance(name, str):
         raise ConfigError(f"plant file {str(p)!r}: plant.profile must be a string")
     prof = get_profile(name)

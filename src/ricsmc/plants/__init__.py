@@ -11,7 +11,11 @@ import importlib
 from .._config import ConfigError, short_repr
 from ._profile import NominalModel, PlantProfile
 
-__all__ = ["PROFILES", "get_profile", "profile_names", "NominalModel", "PlantProfile"]
+__all__ = ["PROFILES", "DEFAULT_PROFILE", "get_profile", "profile_names", "NominalModel", "PlantProfile"]
+
+#: the profile of a scenario without ``plant.profile``, of the controller presets (scenarios/controllers.toml),
+#: of a log written before profiles existed, and the rig of the paper (its map, ricsmc.analysis.paper_map)
+DEFAULT_PROFILE = "ce150"
 
 #: profile name -> module defining ``PROFILE``
 _MODULES: dict[str, str] = {

@@ -22,7 +22,7 @@ Table I angle, 0 = horizontal); the kernel may use another (the CE 150 measures 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -123,3 +123,21 @@ class PlantProfile:
     input_unit: str = "MU"  # unit of the inputs u1..u3 and their limits (MU on the CE 150, V on the TRMS)
     docs: str = ""  # path of the profile's model documentation
     coulomb_fields: tuple[str, ...] = ()  # params fields of the Coulomb amplitudes (ricsmc.linearize zeroes them)
+    display_name: str = ""  # the rig's name in titles (study sections, reports)
+    #: identification (:mod:`ricsmc.ident`): the module exporting this rig's ``PLAN``
+    #: (:class:`ricsmc.plants._plan.Plan`: standard experiments, stages, anchors); "" without one
+    ident_plan_module: str = ""
+    #: static identification: ``settle_motors(p, u, x)`` sets, in place, the motor and rotor states of ``x`` to
+    #: their values settled at the constant inputs ``u`` (clipped to the input limits)
+    settle_motors: Callable[[Any, np.ndarray, np.ndarray], None] | None = None
+    #: ``axis_inertias(p, psi) -> (elevation, azimuth)`` [kg*m^2] at user elevation ``psi`` [rad]
+    axis_inertias: Callable[[Any, float], tuple[float, float]] | None = None
+    #: ``torque_scale(p) -> (tau1, tau2)`` [N*m]: each rotor's torque at its upper input limit (static residuals)
+    torque_scale: Callable[[Any], tuple[float, float]] | None = None
+    #: True: the vertex sweep judges the measured robustness targets (in band, HF, IAE: issue 14's numbers, set on
+    #: this rig); False: only finished runs and stop contact are judged (report/vertices.py)
+    vertex_targets_measured: bool = False
+    #: the paper study's section of this rig, as plain data (keys of :class:`ricsmc.report.inputs.Section` but
+    #: ``configs``: "paper" for the paper's configurations, "own" for the rig's own tuned or retuned pair); None:
+    #: the rig has no section in ``ricsmc paper``
+    paper_study: Mapping[str, Any] | None = None

@@ -344,6 +344,13 @@ def trim(p: CE150Params, psi_table: float, phi: float = 0.0, u3: float = 0.0,
     return x, np.array([u1, u2, u3])
 
 
+def settle_motors(p: CE150Params, u: np.ndarray, x: np.ndarray) -> None:
+    """Motor states of ``x`` settled at constant inputs ``u`` (clipped): both lags at u1, u2; reaction filter at u1."""
+    u1, u2 = min(max(u[0], p.u1_min), p.u1_max), min(max(u[1], p.u2_min), p.u2_max)
+    x[W1A] = x[W1] = x[ZR] = u1
+    x[W2A] = x[W2] = u2
+
+
 def rest(p: CE150Params, psi_table: float, phi: float = 0.0, u3: float = 0.0) -> np.ndarray:
     """State at rest with the motors stopped and the ballast at ``u3``."""
     x = np.zeros(NX)
@@ -437,6 +444,12 @@ WORST_CASE_SIGNS = {
     "K_b": +1, "T_b": +1,
 }  # fmt: skip
 
+
+def _axis_inertias(p: CE150Params, psi: float) -> tuple[float, float]:
+    """(a_psi, a_phi) at user elevation psi; the "sin" model's a_phi is a_psi sin(psi_table + pi/2)."""
+    return p.a_psi, (p.a_psi * math.cos(psi) if p.inertia_model == "sin" else p.a_phi)
+
+
 PROFILE = PlantProfile(
     name="ce150",
     summary="Humusoft CE 150 helicopter (paper (39)-(49), S1 parameters)",
@@ -455,24 +468,24 @@ PROFILE = PlantProfile(
     output_limits_deg=lambda p: ((p.psi_min_deg, p.psi_max_deg), (p.phi_min_deg, p.phi_max_deg)),
     input_limits=lambda p: ((p.u1_min, p.u1_max), (p.u2_min, p.u2_max), (p.u3_min, p.u3_max)),
     perturbable=PERTURBABLE,
-    default_uncertain=(
-        "a_psi",
-        "a_phi",
-        "B_psi",
-        "B_phi",
-        "C_psi",
-        "C_phi",
-        "k_G",
-        "m_l",
-        "K",
-        "T1",
-        "T2",
-        "a2",
-        "b2",
-    ),  # fmt: skip
+    default_uncertain=("a_psi", "a_phi", "B_psi", "B_phi", "C_psi", "C_phi", "k_G", "m_l", "K", "T1", "T2", "a2", "b2"),
     worst_case_signs=WORST_CASE_SIGNS,
     vertex_parameters=("a_psi", "B_psi", "a_phi", "B_phi", "T1", "T2", "K"),
     has_ballast=True,
     docs="docs/model.md",
     coulomb_fields=("C_psi", "C_phi"),
-)
+    display_name="CE 150 helicopter twin",
+    ident_plan_module="ricsmc.plants.ce150_plan",
+    settle_motors=settle_motors,
+    axis_inertias=_axis_inertias,
+    torque_scale=lambda p: (p.tau1(p.u1_max), p.tau2(p.u2_max)),
+    vertex_targets_measured=True,
+    paper_study={  # Figs. 8-9 on paper-sim, Figs. 10-12 on paper-ballast-robust
+        "name": "ce150", "configs": "paper", "scenarios": ("paper-sim", "paper-ballast", "paper-ballast-robust"),
+        "ensembles": ("paper-sim", "paper-ballast-robust"), "sim": "paper-sim", "ballast": "paper-ballast-robust",
+        "loop_psi_deg": (-30.0, 0.0, 30.0),
+        "notes": ("paper-ballast runs the ballast test on the nominal plant (the controllers' own model), as the "
+                  "paper's Figs. 10-12 cannot (they come from the real rig); the verdicts use paper-ballast-robust "
+                  "(30 % uncertainty drawn per seed, wind).",),
+    },
+)  # fmt: skip

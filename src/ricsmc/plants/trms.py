@@ -372,6 +372,15 @@ WORST_CASE_SIGNS = {
     "b2": -1, "k2": -1,
 }  # fmt: skip
 
+
+def settle_motors(p: TRMSParams, u: np.ndarray, x: np.ndarray) -> None:
+    """Motor outputs of ``x`` settled at constant inputs ``u`` (clipped): tau_i = k_i u_i / T_i0; the reaction
+    filter at tau_1."""
+    u1, u2 = min(max(u[0], p.u1_min), p.u1_max), min(max(u[1], p.u2_min), p.u2_max)
+    x[TAU1] = x[ZR] = p.k1 * u1 / p.T10
+    x[TAU2] = p.k2 * u2 / p.T20
+
+
 PROFILE = PlantProfile(
     name="trms-33-220",
     summary="Feedback Twin Rotor MIMO System 33-220 (Chaudhary & Kumar 2019 phenomenological model)",
@@ -397,4 +406,16 @@ PROFILE = PlantProfile(
     input_unit="V",
     docs="docs/trms.md",
     coulomb_fields=("B2_psi", "B2_phi"),
-)
+    display_name="TRMS 33-220 twin",
+    ident_plan_module="ricsmc.plants.trms_plan",
+    settle_motors=settle_motors,
+    axis_inertias=lambda p, psi: (p.I1, p.I2),
+    torque_scale=lambda p: (p.M1(p.k1 * p.u1_max / p.T10), p.M2(p.k2 * p.u2_max / p.T20)),
+    paper_study={  # the paper-sim study with the rig's own presets
+        "name": "trms", "configs": "own", "scenarios": ("trms-paper-sim",), "ensembles": ("trms-paper-sim",),
+        "sim": "trms-paper-sim", "loop_psi_deg": (-10.0, 0.0, 10.0),
+        "notes": ("The paper-literal gains are not run on the TRMS: without a lead their pitch loop has a negative "
+                  "phase margin behind the 1.1 s main motor (docs/trms.md). Loops at pitch -10, 0, +10 deg: the "
+                  "worst-case TRMS plant trims only within about 13 deg.",),
+    },
+)  # fmt: skip

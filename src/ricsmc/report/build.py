@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..metrics import METRIC_COLUMNS, STEP_KEYS, compute_metrics
+from ..plants import DEFAULT_PROFILE
 from ..sim.result import SimResult
 from . import figures as F
 from . import html as H
@@ -509,7 +510,7 @@ def _study_page(
                 "other closed; GM ∞ where the phase never crosses −180° above the crossover.</p>"
             )
             blocks.append(_loops_table([r for r in loop_rows if r["section"] == sec.name], sec.controllers))
-        if map_info is not None and sec.profile == "ce150":
+        if map_info is not None and sec.profile == DEFAULT_PROFILE:  # the map is of the paper's rig
             blocks.append(f"<h3>{H.esc(map_info['title'])}</h3><p>{H.esc(map_info['paragraph'])}</p>")
             for f in map_info["files"]:
                 blocks.append(H.figure(f, f"Map: {f}", "From ricsmc.analysis.paper_map (map/ of the study; "

@@ -26,14 +26,13 @@ from typing import Any
 import numpy as np
 
 from .._config import ConfigError
-from ..plants import profile_names
+from ..plants import get_profile, profile_names
 from ..sim.ensemble_result import METRIC_UNITS, EnsembleResult
 
 __all__ = ["RobustTargets", "Target", "TargetResult", "VertexMap", "targets_for", "vertex_table", "vertex_map",
            "map_rows", "csv_text", "render_markdown", "render_html", "row_label", "reproduce_args", "summary_rows",
-           "RULE", "TABLE_METRICS", "CE150_PROFILE", "grid_html", "design_line"]  # fmt: skip
+           "RULE", "TABLE_METRICS", "grid_html", "design_line"]  # fmt: skip
 
-CE150_PROFILE = "ce150"
 AXES = ("psi", "phi")
 #: (metric, per axis) of the vertex table, in column order; stop_time is one value per run (the same on both axes)
 TABLE_METRICS = (("sliding_fraction", True), ("stop_time", False), ("hf_rms", True), ("iae", True),
@@ -107,14 +106,15 @@ class RobustTargets:
 def targets_for(profile_name: str) -> RobustTargets:
     """The targets of a plant profile.
 
-    CE 150: issue 14's targets (:class:`RobustTargets` defaults): in band >= 0.98 per axis, no stop contact,
+    A profile whose record says its targets were measured (``vertex_targets_measured``: the CE 150) gets
+    issue 14's targets (:class:`RobustTargets` defaults): in band >= 0.98 per axis, no stop contact,
     hf_rms u1 <= 0.0023 MU and u2 <= 0.0004 MU, IAE psi <= 3.0 and phi <= 3.6 rad s. Any other profile (the
     TRMS 33-220): every run finished and no stop contact; the in-band fraction, hf_rms and IAE are shown with
     their worst row, not judged (issue 14's numbers were measured on the CE 150; the TRMS has none stated).
     """
     if profile_name not in profile_names():
         raise ConfigError(f"profile must be one of {', '.join(profile_names())}, got {profile_name!r}")
-    if profile_name == CE150_PROFILE:
+    if get_profile(profile_name).vertex_targets_measured:
         return RobustTargets()
     return RobustTargets(sliding_min=None, hf_rms_max=(None, None), iae_max=(None, None))
 

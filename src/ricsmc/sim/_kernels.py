@@ -2,7 +2,8 @@
 
 :mod:`ricsmc._jit` writes a copy of this file with the ``bindings`` block replaced (absolute imports of the
 plant profile's kernels and the law's step, ``CACHE = True``) and imports it; as it stands here it binds the
-CE 150 and ``ric-ismc`` without caching, and is importable for tests and reading.
+default profile (:mod:`ricsmc.plants.default_kernels`) and ``ric-ismc`` without caching, and is importable for
+tests and reading.
 
 One period k (t = k Ts), the same in :func:`run_chunk` (compiled law) and in the Python loop of
 :mod:`ricsmc.sim.simulator` (built from :func:`sense_py` and :func:`actuate_advance_py`)::
@@ -28,9 +29,9 @@ from ricsmc.blocks.prefilter import prefilter_recurrence
 
 # isort: off
 # <bindings>
-from ricsmc.plants.ce150 import apply_stops as plant_stops
-from ricsmc.plants.ce150 import measure as plant_measure
-from ricsmc.plants.ce150 import rhs_into as plant_rhs
+from ricsmc.plants.default_kernels import apply_stops as plant_stops
+from ricsmc.plants.default_kernels import measure as plant_measure
+from ricsmc.plants.default_kernels import rhs_into as plant_rhs
 from ricsmc.laws.ric_ismc import step as law_step
 
 CACHE = False

@@ -9,11 +9,12 @@ from typing import Any
 import numpy as np
 
 from ..laws._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU
-from ..plants import get_profile
-from ..plants.ce150 import TORQUE_NAMES
+from ..plants import DEFAULT_PROFILE, get_profile
 
 __all__ = ["SimResult", "TORQUE_NAMES", "SimulationError", "STATUSES", "FINISHED", "read_result"]
 
+#: torque names of the default profile (a result built without ``torque_names``)
+TORQUE_NAMES: tuple[str, ...] = get_profile(DEFAULT_PROFILE).torque_names
 #: run statuses: ok; degraded (finished, but see ``status_reasons``; :mod:`ricsmc.status`); diverged; interrupted
 STATUSES = ("ok", "degraded", "diverged", "interrupted")
 #: statuses of runs that ran to their end (a degraded run finished; its reasons say what to look at)
@@ -171,7 +172,7 @@ def _result(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> SimResult:
     from ..scenario import scenario_from_dict
 
     sc = scenario_from_dict(meta["scenario"])
-    prof = get_profile(meta["true_plant"].get("profile", "ce150"))
+    prof = get_profile(meta["true_plant"].get("profile", DEFAULT_PROFILE))
     true_p = build(prof.params_type, meta["true_plant"], "true_plant")
     n = cols["t"].shape[0]
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from .._config import ConfigError
 from ..laws import get_law
+from ..plants import DEFAULT_PROFILE
 from ..report.ranking import MARGIN_REL, TIME_COLUMN, _write_csv, rank_ensembles, ranking_blocks, write_csv
 from ..scenario import Scenario, load_scenario
 from ..sim.ensemble import EnsembleResult, simulate_many
@@ -44,7 +45,7 @@ __all__ = ["compare", "CompareOutput", "default_controllers", "rank_ensembles", 
            "PRESETS_PROFILE", "TIME_COLUMN", "CSV_FILE", "HTML_FILE"]  # fmt: skip
 
 #: the profile the presets of ``scenarios/controllers.toml`` are made for
-PRESETS_PROFILE = "ce150"
+PRESETS_PROFILE = DEFAULT_PROFILE
 CSV_FILE = "compare.csv"
 HTML_FILE = "compare.html"
 MAX_LOG_ROWS = 50_000  # rows kept per overlay run

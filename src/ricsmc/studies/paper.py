@@ -43,15 +43,16 @@ import numpy as np
 
 from .._config import ConfigError
 from ..io.logs import write_log
+from ..plants import DEFAULT_PROFILE, get_profile, profile_names
 from ..report.build import VERTEX_DIR, build_report, is_vertex_entry
 from ..report.inputs import PLAN_FILE, EnsembleEntry, LogError, RunEntry, Section, StudyPlan
-from ..scenario import Scenario, load_scenario
+from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..sim.ensemble import simulate_many
 from ..sim.result import SimResult
 from ..sim.simulator import simulate
 
 __all__ = [
-    "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "ce150_section", "trms_section",
+    "run_paper_study", "run_study", "StudyOutput", "StudyRuns", "paper_sections", "section_of",
     "PAPER_CONFIGS", "PAPER_TITLE", "DEFAULT_SEEDS", "BASELINE_SEEDS", "SEED_BASE", "ZOOM", "study_seeds",
     "LOOPS_FORMAT", "vertex_pair",
 ]  # fmt: skip
@@ -74,57 +75,38 @@ _TUNED = ("ric-ismc-tuned", "dob-smc-tuned")
 _RETUNED = ("ric-ismc-retuned", "dob-smc-retuned")
 
 
-def ce150_section() -> Section:
-    """The CE 150 part of the paper study: Figs. 8-9 on paper-sim, Figs. 10-12 on paper-ballast-robust."""
-    return Section(
-        name="ce150",
-        title="CE 150 helicopter twin",
-        profile="ce150",
-        configs=dict(PAPER_CONFIGS),
-        scenarios=("paper-sim", "paper-ballast", "paper-ballast-robust"),
-        ensembles=("paper-sim", "paper-ballast-robust"),
-        sim="paper-sim",
-        ballast="paper-ballast-robust",
-        loop_psi_deg=(-30.0, 0.0, 30.0),
-        notes=(
-            "paper-ballast runs the ballast test on the nominal plant (the controllers' own model), as the "
-            "paper's Figs. 10-12 cannot (they come from the real rig); the verdicts use paper-ballast-robust "
-            "(30 % uncertainty drawn per seed, wind).",
-        ),
-    )
+def section_of(profile: str) -> Section:
+    """The paper study's section of a plant profile, from the profile's own record (``PlantProfile.paper_study``).
 
-
-def trms_section(scenario: str = "trms-paper-sim") -> Section:
-    """The TRMS part: the paper-sim study on the TRMS 33-220 with its own presets.
-
-    The tuned pair (ric-ismc-tuned, dob-smc-tuned) is used when the TRMS scenarios define it (a table that
-    differs from the CE 150 preset of the same name), else the retuned TRMS presets of ``trms-hover.toml``.
+    ``configs = "paper"``: the paper's configurations (:data:`PAPER_CONFIGS`). ``"own"``: the rig's tuned pair
+    (ric-ismc-tuned, dob-smc-tuned) when the section's sim scenario defines it (a table that differs from the
+    preset of the same name, which is made for :data:`ricsmc.plants.DEFAULT_PROFILE`), else its retuned pair
+    (e.g. the retuned TRMS presets of ``trms-hover.toml``).
     """
-    sc, ce = load_scenario(scenario), load_scenario("paper-sim")
-    tuned = all(sc.controller_config(n) != ce.controller_config(n) for n in _TUNED)
-    pair, cfg = (_TUNED, "tuned") if tuned else (_RETUNED, "retuned")
-    why = (
-        "the TRMS tuned pair ric-ismc-tuned / dob-smc-tuned defined for the TRMS scenarios"
-        if tuned
-        else "the retuned TRMS presets ric-ismc-retuned / dob-smc-retuned of trms-hover.toml (no tuned TRMS pair "
-        "is defined yet; the CE 150 tuned presets do not apply to the TRMS)"
-    )
+    prof = get_profile(profile)
+    data = prof.paper_study
+    if data is None:
+        have = [n for n in profile_names() if get_profile(n).paper_study is not None]
+        raise ConfigError(f"profile {profile!r} has no section in the paper study; sections: {', '.join(have)}")
+    notes = tuple(data.get("notes", ()))
+    if data.get("configs", "paper") == "paper":
+        configs = dict(PAPER_CONFIGS)
+    else:
+        sc, presets = load_scenario(data["sim"]), scenario_from_dict({})
+        tuned = all(sc.controller_config(n) != presets.controller_config(n) for n in _TUNED)
+        pair, cfg = (_TUNED, "tuned") if tuned else (_RETUNED, "retuned")
+        why = (
+            f"the {prof.display_name} tuned pair ric-ismc-tuned / dob-smc-tuned defined for its scenarios"
+            if tuned
+            else f"the retuned presets ric-ismc-retuned / dob-smc-retuned of its own scenarios (no tuned pair is "
+            f"defined for it yet; the {DEFAULT_PROFILE} tuned presets do not apply to it)"
+        )
+        configs, notes = {cfg: pair}, (f"Controllers: {why}.", *notes)
     return Section(
-        name="trms",
-        title="TRMS 33-220 twin",
-        profile="trms-33-220",
-        configs={cfg: pair},
-        scenarios=(scenario,),
-        ensembles=(scenario,),
-        sim=scenario,
-        loop_psi_deg=(-10.0, 0.0, 10.0),
-        notes=(
-            f"Controllers: {why}.",
-            "The paper-literal gains are not run on the TRMS: without a lead their pitch loop has a negative "
-            "phase margin behind the 1.1 s main motor (docs/trms.md). Loops at pitch -10, 0, +10 deg: the "
-            "worst-case TRMS plant trims only within about 13 deg.",
-        ),
-    )
+        name=str(data["name"]), title=prof.display_name or prof.name, profile=prof.name, configs=configs,
+        scenarios=tuple(data["scenarios"]), ensembles=tuple(data["ensembles"]), sim=str(data["sim"]),
+        ballast=data.get("ballast"), loop_psi_deg=tuple(data.get("loop_psi_deg", ())), notes=notes,
+    )  # fmt: skip
 
 
 def vertex_pair(sec: Section) -> tuple[str, tuple[str, str]]:
@@ -135,8 +117,11 @@ def vertex_pair(sec: Section) -> tuple[str, tuple[str, str]]:
 
 
 def paper_sections(trms: bool = True) -> tuple[Section, ...]:
-    """The study's sections: the CE 150 and (with ``trms``) the TRMS."""
-    return (ce150_section(), trms_section()) if trms else (ce150_section(),)
+    """The study's sections: one per registered profile whose record has one (:func:`section_of`), the default
+    profile first; ``trms=False`` keeps the default profile's alone."""
+    names = [n for n in profile_names() if get_profile(n).paper_study is not None]
+    names.sort(key=lambda n: n != DEFAULT_PROFILE)
+    return tuple(section_of(n) for n in (names if trms else names[:1]))
 
 
 def study_seeds(n: int) -> tuple[int, ...]:
@@ -203,8 +188,9 @@ def _scaled(
     base = load_scenario(name)
     over: dict[str, Any] = {"duration": base.duration * duration_scale, **(overrides or {})}
     if plant is not None:
-        if plant.get("profile", "ce150") != base.plant.profile:
-            raise ConfigError(f"plant: the parameter file is for profile {plant.get('profile', 'ce150')!r}, "
+        if plant.get("profile", DEFAULT_PROFILE) != base.plant.profile:
+            raise ConfigError(f"plant: the parameter file is for profile "
+                              f"{plant.get('profile', DEFAULT_PROFILE)!r}, "
                               f"scenario {name!r} runs {base.plant.profile!r}")  # fmt: skip
         over["plant"] = dict(plant)
     if base.profile.has_ballast and base.ballast.move_time >= 0:
@@ -301,11 +287,11 @@ def _plan(
                 e = EnsembleEntry(sec.sim, c, f"{VERTEX_DIR}/{sec.sim}__{c}.parquet", "")
                 if e not in ens:
                     ens.append(e)
-    has_ce150 = any(sec.profile == "ce150" for sec in sections)
+    has_rig = any(sec.profile == DEFAULT_PROFILE for sec in sections)  # the map is of the paper's rig
     return StudyPlan(
         title=title, sections=sections, runs=tuple(runs), ensembles=tuple(ens), seeds=seeds,
         duration_scale=float(duration_scale), log_every=int(log_every), band_hz=BAND_HZ, margin_rel=0.05,
-        map_dir="../map" if map_quick is not None and has_ce150 else None, map_quick=bool(map_quick),
+        map_dir="../map" if map_quick is not None and has_rig else None, map_quick=bool(map_quick),
         loops=LOOPS_FILE if loops else None, version=__version__,
     )  # fmt: skip
 
@@ -504,7 +490,7 @@ def run_study(
         base_seeds = study_seeds(n_base) if n_base else ()
         given_sections = sections
         if sections is None:  # an identified plant replaces the plant of its own profile's sections only
-            prof = None if plant is None else plant.get("profile", "ce150")
+            prof = None if plant is None else plant.get("profile", DEFAULT_PROFILE)
             sections = [sec for sec in paper_sections() if prof is None or sec.profile == prof]
         with_vertices = (given_sections is None) if vertices is None else bool(vertices)
         resolved, scenarios = _resolve(sections, duration_scale, plant)
