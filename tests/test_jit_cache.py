@@ -95,8 +95,8 @@ def _snapshot(root: Path) -> dict[str, tuple[int, int, str]]:
 
 
 def _edit_switching(src: Path) -> None:
-    """In the copy, make sgn() of ``control/surface.switching`` return 0 (the switching term of (31) vanishes)."""
-    f = src / "ricsmc" / "control" / "surface.py"
+    """In the copy, make sgn() of ``synthesis/surface.switching`` return 0 (the switching term of (31) vanishes)."""
+    f = src / "ricsmc" / "synthesis" / "surface.py"
     text = f.read_text()
     for old in ("            return 1.0\n", "            return -1.0\n"):
         assert text.count(old) == 1, old
@@ -154,7 +154,7 @@ def test_unchanged_rerun_reuses_the_cache(cache_runs):
 
 
 def test_edit_to_an_inlined_helper_is_seen(cache_runs):
-    """Oracle: the edit itself. ``switching`` (control/surface.py) is inlined into the law and so into the
+    """Oracle: the edit itself. ``switching`` (synthesis/surface.py) is inlined into the law and so into the
     cached loop of another file. After making its sgn return 0, the rerun compiles anew into a new
     fingerprint folder (the old folder untouched), although the generated module's text is unchanged, and
     behaves as edited: at the first period (same state in both runs) the commanded elevation torque

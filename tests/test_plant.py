@@ -192,3 +192,27 @@ def test_input_saturation_in_rhs(nominal_kp):
     np.testing.assert_array_equal(rhs(0.0, x, [5.0, 2.0, -3.0], nominal_kp), rhs(0.0, x, [0.6, 0.3, -1.0], nominal_kp))
     np.testing.assert_array_equal(rhs(0.0, x, [-5.0, -2.0, 3.0], nominal_kp), rhs(0.0, x, [0.0, -0.3, 0.0], nominal_kp))
     assert not np.array_equal(rhs(0.0, x, [0.5, 0.0, 0.0], nominal_kp), rhs(0.0, x, [0.6, 0.0, 0.0], nominal_kp))
+
+
+@pytest.mark.parametrize("profile", ["ce150", "trms-33-220"])
+def test_stops_reverse_the_velocity_into_them_by_the_restitution(profile: str) -> None:
+    """Oracle: Newton's restitution law at a stop, v+ = -e v- for the velocity into it, the angle put back on it;
+    a velocity away from the stop is kept. Both rigs share the kernel (ricsmc.plants._stops)."""
+    import dataclasses
+
+    from ricsmc.plants import get_profile
+
+    prof = get_profile(profile)
+    kp = prof.pack(dataclasses.replace(prof.params_type(), restitution=0.5))
+    mod = __import__(prof.kernel_module, fromlist=["apply_stops"])
+    cases = [  # (angle index, past which end, velocity before, velocity after)
+        (0, kp.psi_lo - 0.01, -2.0, 1.0), (0, kp.psi_hi + 0.01, 2.0, -1.0), (0, kp.psi_lo - 0.01, 3.0, 3.0),
+        (2, kp.phi_lo - 0.01, -4.0, 2.0), (2, kp.phi_hi + 0.01, 4.0, -2.0), (2, kp.phi_hi + 0.01, -1.0, -1.0),
+    ]  # fmt: skip
+    for i, angle, v_in, v_out in cases:
+        x = np.zeros(prof.nx)
+        x[0], x[2] = 0.5 * (kp.psi_lo + kp.psi_hi), 0.5 * (kp.phi_lo + kp.phi_hi)
+        x[i], x[i + 1] = angle, v_in
+        assert mod.apply_stops(x, kp) == 1
+        end = (kp.psi_lo, kp.psi_hi) if i == 0 else (kp.phi_lo, kp.phi_hi)
+        assert x[i] == min(max(angle, end[0]), end[1]) and x[i + 1] == v_out, (i, angle, v_in)

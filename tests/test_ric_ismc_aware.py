@@ -111,7 +111,7 @@ def test_perfect_model_slides_from_t0_with_zero_error():
 def test_observer_error_dynamics_have_the_designed_poles(omega, ts, a_n):
     """Oracle: closed form. The error of the current estimator evolves as (I - L C) Ad; its characteristic
     polynomial equals (z - exp(-omega Ts))^3 (coefficients to 1e-12)."""
-    ad, _ = aw._observer_model(a_n, ts)
+    ad, _ = aw.observer_model(a_n, ts)
     L = aw.observer_gain(ad, omega, ts)
     m = (np.eye(3) - np.outer(L, [1.0, 0.0, 0.0])) @ ad
     p = math.exp(-omega * ts)

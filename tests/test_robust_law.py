@@ -279,7 +279,7 @@ def test_observer_error_dynamics_have_the_designed_poles_of_each_order(order):
     w = 6.0
     P, _ = _design(observer_order=(order, order), observer_bandwidth=(w, w))
     for i in range(2):
-        ad, _ = aw._observer_model(NOM.inertia[i], TS, order)
+        ad, _ = aw.observer_model(NOM.inertia[i], TS, order)
         gain = np.r_[P[i, aw.LG : aw.LG + 3], P[i, aw.LG4]][:order]
         c = np.zeros(order)
         c[0] = 1.0

@@ -59,6 +59,10 @@ class Mutation:
 
 MUTATIONS = (
     # --- the faults that survived the suite before the oracle tests (docs/testing.md) ----------------
+    Mutation("stop-bounce-sign", "plants/_stops.py", "if x[1] < 0.0:\n            x[1] = -e * x[1]",
+             "if x[1] < 0.0:\n            x[1] = e * x[1]", "elevation stop (both rigs): velocity kept into the stop"),
+    Mutation("stop-upper-dropped", "plants/_stops.py", "    elif x[2] > p.phi_hi:", "    elif x[2] > 1e9 * p.phi_hi:",
+             "azimuth upper stop never reached (both rigs)"),
     Mutation("gyro-sign", "plants/ce150.py", "- tau_m - tau_G + tau_b", "- tau_m + tau_G + tau_b",
              "gyroscopic term of (39) with the wrong sign"),
     Mutation("aw-inverted", "laws/ric_ismc.py", "((side > 0.5 and e < 0.0) or (side < -0.5 and e > 0.0))",
@@ -79,7 +83,7 @@ MUTATIONS = (
              "tau_v = -P[i, ETA2] * switching", "1/(1-k) dropped from the switching term (31)"),
     Mutation("wind-sign", "disturbances.py", "drag = np.where(t >= self.t_on, v * np.abs(v), 0.0)",
              "drag = np.where(t >= self.t_on, -v * np.abs(v), 0.0)", "wind torque with the wrong sign"),
-    Mutation("vf-damping-halved", "control/estimator.py", "- 2.0 * zf * wf * x2", "- zf * wf * x2",
+    Mutation("vf-damping-halved", "synthesis/estimator.py", "- 2.0 * zf * wf * x2", "- zf * wf * x2",
              "velocity filter damping halved"),
     Mutation("ff-dropped", "laws/ric_ismc.py", "tau_eq = a_n * (ddq_ref - 2.0 * lam * de - lam * lam * e)",
              "tau_eq = a_n * (-2.0 * lam * de - lam * lam * e)", "feed-forward a_n q_ref'' dropped from (9)"),
@@ -104,7 +108,7 @@ MUTATIONS = (
              "fb[i, FB_SIDE] = 1.0 if w > hi else (-1.0 if w < lo else 0.0)",
              "fb[i, FB_SIDE] = -1.0 if w > hi else (1.0 if w < lo else 0.0)",
              "actuator reports the opposite saturated side"),
-    Mutation("sigma-integral-dropped", "control/surface.py", "return de + 2.0 * lam * e + lam * lam * ie",
+    Mutation("sigma-integral-dropped", "synthesis/surface.py", "return de + 2.0 * lam * e + lam * lam * ie",
              "return de + 2.0 * lam * e", "integral term Lambda^2 int e dropped from sigma (5)"),
     # --- the literature baselines (tests/test_baselines.py, tests/test_compare.py) ---------------------------
     Mutation("pid-damping-ignored", "laws/pid.py", "return a * c1 - k, a * c0, a * c2 - b",
@@ -166,7 +170,7 @@ MUTATIONS = (
              "the reaction model driven by the unfiltered u1"),
     Mutation("aware-inversion-one-stage", "laws/ric_ismc_aware.py", "wa_d = wm + g * (w_d - wm)", "wa_d = w_d",
              "the motor inversion closes only the first lag stage"),
-    Mutation("shaper-off", "control/reference.py", "if self.slew_step > 0.0:", "if self.slew_step > 1e9:",
+    Mutation("shaper-off", "synthesis/reference.py", "if self.slew_step > 0.0:", "if self.slew_step > 1e9:",
              "the command shaper is never applied"),
     # --- the paper report's literature baselines (tests/test_literature_baselines.py) --------------------------
     Mutation("baselines-worst-case", "studies/literature.py", 'uncertainty="random")', 'uncertainty="worst")',

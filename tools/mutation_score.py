@@ -56,7 +56,7 @@ from mutate import _check_import, _copy_tree, _env  # noqa: E402  (the same snap
 GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "kernels": (("plants/ce150.py", "plants/trms.py"),
                 ("tests/test_oracles_plant.py", "tests/test_plant.py", "tests/test_trms.py")),
-    "laws": (("laws/ric_ismc.py", "laws/ric_ismc_aware.py", "laws/dob_smc.py", "control/surface.py"),
+    "laws": (("laws/ric_ismc.py", "laws/ric_ismc_aware.py", "laws/dob_smc.py", "synthesis/surface.py"),
              ("tests/test_oracles_laws.py", "tests/test_robust_law.py", "tests/test_ric_ismc_aware.py",
               "tests/test_controller.py", "tests/test_oracles_baselines.py")),
     "actuator": (("actuator.py",), ("tests/test_oracles_baselines.py", "tests/test_oracles_laws.py")),
@@ -67,7 +67,7 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "ident": (("ident/_objective.py",), ("tests/test_ident.py", "tests/test_oracles_metrics.py")),
     "linearize": (("linearize.py",), ("tests/test_linearize.py",)),
     "rt-safety": (("rt/safety.py", "rt/watchdog.py"), ("tests/test_rt_loop.py", "tests/test_rt_cli.py")),
-    "sizing": (("control/design.py",), ("tests/test_sizing.py", "tests/test_design.py")),
+    "sizing": (("synthesis/design.py",), ("tests/test_sizing.py", "tests/test_design.py")),
 }  # fmt: skip
 
 

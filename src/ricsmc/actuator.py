@@ -35,24 +35,28 @@ VOLTAGE = 0.0
 TORQUE = 1.0
 
 # parameter columns, one row per axis
-MODE = 0  # VOLTAGE or TORQUE
-PA = 1  # rotor quadratic coefficient [N*m/MU^2]
-PB = 2  # rotor linear coefficient [N*m/MU]
-SIGNED = 3  # 1: signed rotor (tail), 0: one-directional (main)
-GAIN = 4  # motor static gain [rotor variable / MU]
-N_LEAD = 5  # inverse-motor lead stages (0, 1, 2)
-LEAD_G = 6  # T_m / T_c
-LEAD_A = 7  # 1 - exp(-Ts / T_c)
-U_MIN = 8  # MU
-U_MAX = 9  # MU
-NA = 10
+(
+    MODE,  # VOLTAGE or TORQUE
+    PA,  # rotor quadratic coefficient [N*m/MU^2]
+    PB,  # rotor linear coefficient [N*m/MU]
+    SIGNED,  # 1: signed rotor (tail), 0: one-directional (main)
+    GAIN,  # motor static gain [rotor variable / MU]
+    N_LEAD,  # inverse-motor lead stages (0, 1, 2)
+    LEAD_G,  # T_m / T_c
+    LEAD_A,  # 1 - exp(-Ts / T_c)
+    U_MIN,  # MU
+    U_MAX,  # MU
+    NA,
+) = range(11)
 # row 2 holds the third input's limits in U_MIN, U_MAX
 
 # feedback columns
-FB_SIDE = 0
-FB_TAU = 1
-FB_U = 2
-NFB = 3
+(
+    FB_SIDE,
+    FB_TAU,
+    FB_U,
+    NFB,
+) = range(4)
 
 
 @njit(inline="always")

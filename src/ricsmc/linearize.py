@@ -162,11 +162,28 @@ def linearize(
     if not coulomb and prof.coulomb_fields:
         p = dataclasses.replace(p, **{f: 0.0 for f in prof.coulomb_fields})
     x0, u0 = prof.trim(p, psi, phi, u3, path="operating_point.psi")
-    kp = prof.pack(p)
-    rhs = kernel_module(prof.kernel_module, _NULL_LAW).rhs_py
     nx = prof.nx
     n_in = 4 if disturbance_inputs else 2
     z0 = np.concatenate([x0, u0[:2], np.zeros(2)])[: nx + n_in]
+    steps = _steps(prof, p, z0, u0, rel_step, psi)
+    residual, J, err = _differences(prof, p, z0, u0, steps, disturbance_inputs, psi)
+    A, B = J[:, :nx], J[:, nx:]
+    y0 = prof.user_angles(x0[None, :])[0]
+    C = _output_map(prof, x0)
+    inputs = ["u1", "u2", "d_psi", "d_phi"][:n_in]
+    import control as ct  # python-control: 1.7 s to import, so only when a model is built
+
+    sys = ct.ss(A, B, C, np.zeros((2, n_in)), states=list(prof.state_names), inputs=inputs,
+                outputs=["psi", "phi"], name=prof.name)  # fmt: skip
+    info = LinearizationInfo(prof.name, x0, u0, y0, steps, err[:, :nx], err[:, nx:], coulomb, residual)
+    sys.linearization = info
+    return (sys, info) if return_info else sys
+
+
+def _steps(prof: Any, p: Any, z0: np.ndarray, u0: np.ndarray, rel_step: float, psi: float) -> np.ndarray:
+    """Difference steps h_j = rel_step max(1, |z_j|); an input's step stays within its limits (ConfigError when
+    the trim input is at or beyond a limit: the kernel's clipping has no derivative there)."""
+    nx = prof.nx
     (u1lo, u1hi), (u2lo, u2hi), _ = prof.input_limits(p)
     steps = rel_step * np.maximum(1.0, np.abs(z0))
     for k, (name, lo, hi) in enumerate((("u1", u1lo, u1hi), ("u2", u2lo, u2hi))):
@@ -177,6 +194,17 @@ def linearize(
                 f"[{lo:g}, {hi:g}]: the kernel's clipping has no derivative there"
             )
         steps[nx + k] = min(steps[nx + k], room)
+    return steps
+
+
+def _differences(prof: Any, p: Any, z0: np.ndarray, u0: np.ndarray, steps: np.ndarray, disturbance_inputs: bool,
+                 psi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """f(z0), the Richardson-extrapolated Jacobian (4 D_{h/2} - D_h)/3 of the kernel ``rhs_into`` in
+    z = (x, u1, u2[, d_psi, d_phi]) and the error estimate |D_h - D_{h/2}|; RuntimeError when the trim is not an
+    equilibrium of the kernel."""
+    kp = prof.pack(p)
+    rhs = kernel_module(prof.kernel_module, _NULL_LAW).rhs_py
+    nx = prof.nx
 
     def f(z: np.ndarray) -> np.ndarray:
         out = np.empty(nx)
@@ -201,20 +229,15 @@ def linearize(
             f"(max |dx/dt| = {np.abs(residual).max():.3g}); trim and rhs_into disagree"
         )
     D1, D2 = jac(steps), jac(0.5 * steps)
-    J = (4.0 * D2 - D1) / 3.0
-    err = np.abs(D1 - D2)
-    A, B = J[:, :nx], J[:, nx:]
-    y0 = prof.user_angles(x0[None, :])[0]
+    return residual, (4.0 * D2 - D1) / 3.0, np.abs(D1 - D2)
+
+
+def _output_map(prof: Any, x0: np.ndarray) -> np.ndarray:
+    """C = d(user angles)/dx: central differences of an affine map, exact."""
+    nx = prof.nx
     C = np.empty((2, nx))
     for j in range(nx):
         e = np.zeros(nx)
         e[j] = 1.0
         C[:, j] = (prof.user_angles((x0 + e)[None, :])[0] - prof.user_angles((x0 - e)[None, :])[0]) / 2.0
-    inputs = ["u1", "u2", "d_psi", "d_phi"][:n_in]
-    import control as ct  # python-control: 1.7 s to import, so only when a model is built
-
-    sys = ct.ss(A, B, C, np.zeros((2, n_in)), states=list(prof.state_names), inputs=inputs,
-                outputs=["psi", "phi"], name=prof.name)  # fmt: skip
-    info = LinearizationInfo(prof.name, x0, u0, y0, steps, err[:, :nx], err[:, nx:], coulomb, residual)
-    sys.linearization = info
-    return (sys, info) if return_info else sys
+    return C

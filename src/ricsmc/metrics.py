@@ -143,40 +143,7 @@ def axis_metrics(
         "rms_error": float(np.sqrt(np.mean(e * e))),
         "max_abs_error": float(ae.max()),
     }
-    # step response figures
-    overshoots: list[float] = []
-    settles: list[float] = []
-    if ref is not None and step_times is not None and len(step_times) > 0:
-        r = np.asarray(ref, dtype=np.float64)[:n]
-        q = e + r
-        times = [float(s) for s in step_times]
-        for i, ts in enumerate(times):
-            k0 = int(np.searchsorted(t, ts, side="left"))
-            if k0 >= n:
-                continue
-            k1 = int(np.searchsorted(t, times[i + 1], side="left")) if i + 1 < len(times) else n
-            k1 = min(k1, n)
-            if k1 <= k0:
-                continue
-            new = float(step_levels[i]) if step_levels is not None else float(r[k1 - 1])
-            if step_levels is not None and i > 0:
-                prev = float(step_levels[i - 1])
-            else:
-                prev = float(r[k0 - 1]) if k0 > 0 else float(q[k0])
-            size = new - prev
-            if abs(size) < 1e-9:
-                continue
-            seg = q[k0:k1]
-            beyond = (seg - new) * math.copysign(1.0, size)
-            overshoots.append(max(0.0, float(beyond.max())) / abs(size) * 100.0)
-            band = max(SETTLE_REL * abs(size), SETTLE_MIN)
-            outside = np.flatnonzero(np.abs(seg - new) > band)
-            if outside.size == 0:
-                settles.append(0.0)
-            elif outside[-1] == seg.size - 1:
-                settles.append(math.inf)
-            else:
-                settles.append(float(t[k0 + outside[-1] + 1] - t[k0]))
+    overshoots, settles = _step_figures(t, e, ref, step_times, step_levels, n)
     out["overshoot"] = max(overshoots) if overshoots else nan
     out["settling_time"] = float(np.mean(settles)) if settles else nan
     ss = []
@@ -190,6 +157,46 @@ def axis_metrics(
     out["sat_fraction"] = float(np.mean((u <= u_min + SAT_TOL) | (u >= u_max - SAT_TOL)))
     out["hf_rms"] = hf_rms(u, dt)
     return out
+
+
+def _step_figures(t: np.ndarray, e: np.ndarray, ref: np.ndarray | None, step_times: Sequence[float] | None,
+                  step_levels: Sequence[float] | None, n: int) -> tuple[list[float], list[float]]:  # fmt: skip
+    """Overshoot [%] and settling time [s] of each reference step of non-zero size (module table)."""
+    overshoots: list[float] = []
+    settles: list[float] = []
+    if ref is None or step_times is None or len(step_times) == 0:
+        return overshoots, settles
+    r = np.asarray(ref, dtype=np.float64)[:n]
+    q = e + r
+    times = [float(s) for s in step_times]
+    for i, ts in enumerate(times):
+        k0 = int(np.searchsorted(t, ts, side="left"))
+        if k0 >= n:
+            continue
+        k1 = int(np.searchsorted(t, times[i + 1], side="left")) if i + 1 < len(times) else n
+        k1 = min(k1, n)
+        if k1 <= k0:
+            continue
+        new = float(step_levels[i]) if step_levels is not None else float(r[k1 - 1])
+        if step_levels is not None and i > 0:
+            prev = float(step_levels[i - 1])
+        else:
+            prev = float(r[k0 - 1]) if k0 > 0 else float(q[k0])
+        size = new - prev
+        if abs(size) < 1e-9:
+            continue
+        seg = q[k0:k1]
+        beyond = (seg - new) * math.copysign(1.0, size)
+        overshoots.append(max(0.0, float(beyond.max())) / abs(size) * 100.0)
+        band = max(SETTLE_REL * abs(size), SETTLE_MIN)
+        outside = np.flatnonzero(np.abs(seg - new) > band)
+        if outside.size == 0:
+            settles.append(0.0)
+        elif outside[-1] == seg.size - 1:
+            settles.append(math.inf)
+        else:
+            settles.append(float(t[k0 + outside[-1] + 1] - t[k0]))
+    return overshoots, settles
 
 
 def hf_sos(ts: float) -> np.ndarray | None:

@@ -27,6 +27,7 @@ from .laws import get_law
 from .laws.open_loop import OpenLoopConfig
 from .plants import DEFAULT_PROFILE, get_profile
 from .rtconfig import RealtimeConfig
+from .scenario_files import is_shipped, list_scenarios, probe, shipped_file
 from .status import StatusConfig
 from .synthesis.reference import AxisReference
 
@@ -240,20 +241,6 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _shipped_file(name: str) -> Any:
-    return resources.files("ricsmc") / "scenarios" / f"{name}.toml"
-
-
-def list_scenarios() -> list[str]:
-    """Names of the shipped scenarios."""
-    d = resources.files("ricsmc") / "scenarios"
-    return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml") and p.name != "controllers.toml")
-
-
-def _is_shipped(name: str) -> bool:
-    return "/" not in name and "\\" not in name and not name.endswith(".toml") and _shipped_file(name).is_file()
-
-
 _PATH_KEYS = ("csv_path",)  # keys holding file paths: relative to the file that sets them
 
 
@@ -267,40 +254,21 @@ def _anchor_paths(data: Any, folder: Path) -> None:
                 _anchor_paths(v, folder)
 
 
-def _probe(p: Path, text: str) -> Path:
-    """The resolved scenario file ``p`` (ConfigError when it is missing, a log, or not a regular file)."""
-    if "\0" in text:
-        raise ConfigError(f"scenario path {text[:80]!r} contains a NUL character")
-    try:
-        exists = p.exists()
-        if not exists and "/" not in text and not text.endswith(".toml"):
-            raise ConfigError(f"unknown scenario {short_repr(text)}; shipped scenarios: {', '.join(list_scenarios())}")
-        if p.suffix.lower() in (".parquet", ".csv", ".mat", ".arrow", ".arrows"):
-            raise ConfigError(f"scenario file {text!r} is a log, not a scenario (scenarios are .toml files)")
-        if not exists:
-            raise ConfigError(f"scenario file {str(p)!r} does not exist")
-        if not p.is_file():
-            raise ConfigError(f"scenario file {str(p)!r} is not a regular file")
-        return p.resolve()
-    except OSError as exc:  # e.g. a name too long for the file system
-        raise ConfigError(f"scenario file {text[:120]!r} cannot be opened: {exc.strerror or exc}") from None
-
-
 def _read(ref: str | Path, origin: Path | None, chain: tuple[str, ...]) -> dict[str, Any]:
     """Read a scenario and its base chain. A name with no path separator and no ``.toml`` suffix is a shipped
     scenario; anything else is a file, relative to the including file's folder (or the working directory)."""
     if not isinstance(ref, (str, Path)) or not str(ref):
         raise ConfigError(f"base must be a scenario name or a file path, got {short_repr(ref)}")
     text = str(ref)
-    if isinstance(ref, str) and "\0" not in text and len(text) < 256 and _is_shipped(text):
+    if isinstance(ref, str) and "\0" not in text and len(text) < 256 and is_shipped(text):
         key = f"shipped:{text}"
-        data = tomllib.loads(_shipped_file(text).read_text(encoding="utf-8"))
+        data = tomllib.loads(shipped_file(text).read_text(encoding="utf-8"))
         here = None
     else:
         p = Path(text)
         if not p.is_absolute() and origin is not None:
             p = origin / p
-        p = _probe(p, text)
+        p = probe(p, text)
         key = str(p)
         data = read_toml(p)
         here = p.parent

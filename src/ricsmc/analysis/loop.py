@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -111,10 +112,26 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
     u3 = sc.ballast.initial if prof.has_ballast else 0.0
     plant = dataclasses.replace(sc.plant, **{f: 0.0 for f in prof.coulomb_fields})
     sys_c = linearize(plant, (psi, phi, u3) if prof.has_ballast else (psi, phi))
-    info = sys_c.linearization
     ad, bd = _c2d(np.asarray(sys_c.A), np.asarray(sys_c.B), sc.Ts)
     cp = np.asarray(sys_c.C)
-    # the controller: the law's design on the same model, started bumpless at the operating point
+    step, z0, y0 = _controller_map(sc, controller, plant, sys_c.linearization.u0, (psi, phi, u3), keep_switching)
+    ac, bc, cc, dc, drift = _controller_jacobian(step, z0, y0, rel_step)
+    ac, bc, cc = _drop_idle(ac, bc, cc)
+    loops, radius = _broken_loops(ad, bd, cp, (ac, bc, cc, dc), sc.Ts)
+    margins = (_margins(loops[0], sc.Ts), _margins(loops[1], sc.Ts))
+    return LoopAnalysis(controller, psi, phi, (loops[0], loops[1]), margins, radius, drift, sc.Ts)
+
+
+Step = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def _controller_map(sc: Scenario, controller: str, plant: Any, u0: np.ndarray, point: tuple[float, float, float],
+                    keep_switching: bool) -> tuple[Step, np.ndarray, np.ndarray]:  # fmt: skip
+    """The law and actuator stage as one discrete map (z, y) -> (z+, u) about the operating point, z their
+    stacked states: the law's design on the same model, started bumpless there (switching term dropped unless
+    ``keep_switching``). Returns the map, z0 and y0."""
+    psi, phi, u3 = point
+    prof = sc.profile
     cfg = sc.controller_config(controller)
     if not keep_switching and hasattr(cfg, "lambda2"):
         cfg = dataclasses.replace(cfg, lambda2=(0.0, 0.0))
@@ -122,7 +139,6 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
     if not law.compiled:
         raise ConfigError(f"loop_analysis needs a compiled law step; {law.kind!r} is a Python step")
     nominal = dataclasses.replace(prof.nominal(plant), coulomb=(0.0, 0.0))
-    u0 = info.u0
     model = DesignModel(prof, plant, nominal, (psi, phi), (float(u0[0]), float(u0[1]), float(u0[2])))
     design = law.design(cfg, model, sc.Ts, f"controllers.{controller}")
     ap = actuator_params(design.actuator, nominal, sc.Ts)
@@ -133,7 +149,6 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
     ns, na = int(np.prod(s_shape)), ast0.size
     r = np.zeros((3, 3))
     r[0, 0], r[1, 0], r[2, 0] = psi, phi, u3
-    y0 = np.array([psi, phi])
 
     def step(z: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         S = z[:ns].reshape(s_shape).copy()
@@ -145,7 +160,14 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
         return np.concatenate([S.ravel(), ast.ravel(), fb.ravel()]), u[:2].copy()
 
     z0 = np.concatenate([np.asarray(design.state0, dtype=np.float64).ravel(), ast0.ravel(), fb0.ravel()])
-    z1, uu = step(z0, y0)
+    return step, z0, np.array([psi, phi])
+
+
+def _controller_jacobian(step: Step, z0: np.ndarray, y0: np.ndarray,
+                         rel_step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:  # fmt: skip
+    """Central differences of the controller map: z+ = Ac z + Bc y, u = Cc z + Dc y; and the drift
+    max |z+ - z0| of one step at the operating point."""
+    z1, _u = step(z0, y0)
     drift = float(np.abs(z1 - z0).max())
     nz = z0.size
     hz = rel_step * np.maximum(1.0, np.abs(z0))
@@ -164,8 +186,13 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
         ym[j] -= hy[j]
         (fp, gp), (fm, gm) = step(z0, yp), step(z0, ym)
         bc[:, j], dc[:, j] = (fp - fm) / (2 * hy[j]), (gp - gm) / (2 * hy[j])
-    # drop controller states that are constant and act on nothing (unused lead stages, the filter of an
-    # observer-based law): each would be an eigenvalue 1 that no loop sees
+    return ac, bc, cc, dc, drift
+
+
+def _drop_idle(ac: np.ndarray, bc: np.ndarray, cc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Drop controller states that are constant and act on nothing (unused lead stages, the filter of an
+    observer-based law): each would be an eigenvalue 1 that no loop sees."""
+    nz = ac.shape[0]
     keep_z = []
     for j in range(nz):
         unit = np.zeros(nz)
@@ -178,10 +205,15 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
         )
         if not idle:
             keep_z.append(j)
-    ac, bc, cc = ac[np.ix_(keep_z, keep_z)], bc[keep_z], cc[:, keep_z]
-    nz = len(keep_z)
-    nx = ad.shape[0]
-    # closed loop: x+ = Ad x + Bd (Cc z + Dc Cp x), z+ = Ac z + Bc Cp x
+    return ac[np.ix_(keep_z, keep_z)], bc[keep_z], cc[:, keep_z]
+
+
+def _broken_loops(ad: np.ndarray, bd: np.ndarray, cp: np.ndarray, ctrl: tuple[np.ndarray, ...],
+                  ts: float) -> tuple[list[Any], float]:  # fmt: skip
+    """Each loop broken at its plant input with the other closed, and the spectral radius of the closed loop
+    x+ = Ad x + Bd (Cc z + Dc Cp x), z+ = Ac z + Bc Cp x."""
+    ac, bc, cc, dc = ctrl
+    nz = ac.shape[0]
     acl = np.block([[ad + bd @ dc @ cp, bd @ cc], [bc @ cp, ac]])
     radius = float(np.abs(np.linalg.eigvals(acl)).max())
     loops = []
@@ -192,10 +224,8 @@ def loop_analysis(sc: Scenario, controller: str, psi: float, phi: float = 0.0, *
         a_l = np.block([[ad + bd @ keep @ dc @ cp, bd @ keep @ cc], [bc @ cp, ac]])
         b_l = np.vstack([bd @ e, np.zeros((nz, 1))])
         c_l = -np.hstack([(dc @ cp)[i : i + 1], cc[i : i + 1]])  # L = -w/v
-        loops.append(ct.ss(a_l, b_l, c_l, np.zeros((1, 1)), sc.Ts))
-    del nx, uu
-    margins = (_margins(loops[0], sc.Ts), _margins(loops[1], sc.Ts))
-    return LoopAnalysis(controller, psi, phi, (loops[0], loops[1]), margins, radius, drift, sc.Ts)
+        loops.append(ct.ss(a_l, b_l, c_l, np.zeros((1, 1)), ts))
+    return loops, radius
 
 
 def degrees(x: float) -> float:

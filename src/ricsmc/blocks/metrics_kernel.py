@@ -19,17 +19,19 @@ import math
 from numba import njit
 
 # accumulator columns
-SUM_AE = 0
-SUM_E2 = 1
-SUM_TAE = 2
-MAX_AE = 3
-N = 4
-TV = 5
-ENERGY = 6
-NSAT = 7
-U_PREV = 8
-HF_SS = 9
-HF_Z = 10  # 10..13: two DF2T biquad sections x 2 states
+(
+    SUM_AE,
+    SUM_E2,
+    SUM_TAE,
+    MAX_AE,
+    N,
+    TV,
+    ENERGY,
+    NSAT,
+    U_PREV,
+    HF_SS,
+    HF_Z,  # 10..13: two DF2T biquad sections x 2 states
+) = range(11)
 REF_PREV = 14
 STEP_CUR = 15
 SS_CUR = 16
@@ -41,18 +43,20 @@ U0 = 21
 NACC = 22
 
 # window accumulator columns
-W_SUM_AE = 0
-W_SUM_E2 = 1
-W_MAX_AE = 2
-W_N = 3
-W_TV = 4
-W_ENERGY = 5
-W_NSAT = 6
-W_HF_SS = 7
-W_STOP_N = 8
-W_SIG_IN = 9
-W_SIG_N = 10
-NWACC = 11
+(
+    W_SUM_AE,
+    W_SUM_E2,
+    W_MAX_AE,
+    W_N,
+    W_TV,
+    W_ENERGY,
+    W_NSAT,
+    W_HF_SS,
+    W_STOP_N,
+    W_SIG_IN,
+    W_SIG_N,
+    NWACC,
+) = range(12)
 
 SAT_TOL = 1e-9  # MU
 SETTLE_REL = 0.02

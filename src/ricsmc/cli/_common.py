@@ -91,6 +91,17 @@ def _cannot(verb: str, path: object, exc: Exception) -> str:
     return f"cannot {verb}: {exc}" if str(path) in str(exc) else f"cannot {verb} {path}: {exc}"
 
 
+def check_scenario(ref: str) -> None:
+    """Refuse an unknown scenario name or a missing file now, before a command imports the records, the laws and
+    the compiled parts (:func:`ricsmc.scenario_files.check_ref`: the loader's own message)."""
+    from ..scenario_files import check_ref
+
+    try:
+        check_ref(ref)
+    except ConfigError as exc:
+        raise _fail(str(exc)) from None
+
+
 def _fail(msg: str, code: int = 2) -> typer.Exit:
     """Print ``error: msg`` in red on stderr (``interrupted: msg`` for exit 130; not wrapped: one line per line
     of ``msg``); returns the exit to raise."""

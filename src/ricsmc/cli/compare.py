@@ -18,6 +18,7 @@ from ._common import (
     _num,
     _shown,
     app,
+    check_scenario,
     console,
     parse_overrides,
     progress_bar,
@@ -52,6 +53,7 @@ def compare(
     ] = None,
 ) -> None:
     """Run every named controller on SCENARIO over N paired seeds; write a ranked table, overlays and HTML."""
+    check_scenario(scenario)  # a typo fails before the heavy imports (cold start, issue 15)
     from ..scenario import load_scenario
     from ..studies.compare import TIME_COLUMN
     from ..studies.compare import compare as run_compare

@@ -12,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsed
 from rich.table import Table
 
 from .._config import ConfigError
-from ._common import FitTable, _fail, _num, _shown, app, console, parse_overrides, progress_bar
+from ._common import FitTable, _fail, _num, _shown, app, check_scenario, console, parse_overrides, progress_bar
 
 MAX_RUNS = 10_000_000
 DEFAULT_RUNS = 100
@@ -78,6 +78,7 @@ def mc(
     map (vertices.csv, vertices.md, vertices.html) beside runs.parquet. Exit 0 when the runs ran, whether or
     not rows meet the targets (with --check: 1 when a row fails one).
     """
+    check_scenario(scenario)  # a typo fails before the heavy imports (cold start, issue 15)
     from ..scenario import load_scenario
     from ..sim.ensemble import UNCERTAINTY_MODES, simulate_many
 

@@ -9,7 +9,7 @@ import typer
 from rich.markup import escape
 
 from .._config import ConfigError
-from ._common import EXIT_INTERRUPTED, _fail, _metrics_table, app, console, parse_overrides
+from ._common import EXIT_INTERRUPTED, _fail, _metrics_table, app, check_scenario, console, parse_overrides
 
 EXIT_SIGTERM = 143  # 128 + SIGTERM
 
@@ -53,6 +53,7 @@ def rt(
     completed, 2 on bad input or a safe stop on a fault, 130 on SIGINT, 143 on SIGTERM; the inputs are at 0
     (the card's outputs at 0 V) on every exit.
     """
+    check_scenario(scenario)  # a typo fails before the heavy imports (cold start, issue 15)
     from ..io.paths import OutputError
     from ..rt.backends import BackendError
     from ..rt.loop import run_realtime

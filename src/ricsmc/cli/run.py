@@ -18,7 +18,17 @@ from rich.markup import escape
 from rich.table import Table
 
 from .._config import ConfigError, short_repr
-from ._common import _SUFFIX, EXIT_INTERRUPTED, _fail, _metrics_table, app, console, err_console, parse_overrides
+from ._common import (
+    _SUFFIX,
+    EXIT_INTERRUPTED,
+    _fail,
+    _metrics_table,
+    app,
+    check_scenario,
+    console,
+    err_console,
+    parse_overrides,
+)
 
 _COLOUR = {"ok": "green", "degraded": "yellow", "diverged": "red", "interrupted": "yellow"}
 
@@ -75,6 +85,7 @@ def run(
     SCENARIO is a shipped scenario name (`ricsmc scenarios`) or the path of a TOML file. The log goes to
     DIR/{scenario}__{controller}.{format}; an existing one is kept unless --force is given.
     """
+    check_scenario(scenario)  # a typo fails before the heavy imports below (cold start, issue 15)
     from ..io.logs import FORMATS, write_log
     from ..io.paths import OutputError, log_file, prepare_out
     from ..io.stream import LogStream

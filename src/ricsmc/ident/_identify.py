@@ -191,12 +191,76 @@ def identify(
     on_batch : called with every batch of unit-cube candidates (tests).
     """
     t_start = time.perf_counter()
-    ga = GAConfig() if ga is None else ga
-    de = DEConfig() if de is None else de
     if optimizer not in OPTIMIZERS:
         raise ConfigError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {optimizer!r}")
     if not logs:
         raise ConfigError("identification needs at least one experiment log")
+    opts = _Options(optimizer, GAConfig() if ga is None else ga, DEConfig() if de is None else de, span,
+                    use_polish, polish_nfev, int(n_sub), rel_tol, keep_prior_unexcited, progress)  # fmt: skip
+    st = _setup(logs, validate, stages, prior, free, dict(fix or {}), fit_dt, opts)
+    notes: list[str] = []
+    with Evaluator(st.blocks, workers, client, on_batch) as ev:
+        current, results = _run_stages(ev, st, opts, notes)
+        current, conf, kept = _joint_confidence(ev, st, opts, current)
+        evals, backend = ev.n_evals, ev.backend
+    free_out = tuple(n for n in st.allowed if n not in kept) + kept
+    if conf is not None and kept:
+        conf = _pad_confidence(conf, kept, current)
+    fits = _fit_table(st.plan, st.exps, st.blocks, st.holdout, st.prior, current, opts.n_sub, st.tscale)
+    return IdentResult(st.plan.profile, current, st.prior, results, conf, free_out, st.fixed, kept, fits,
+                       {e.name: e for e in st.exps}, st.blocks, tuple(sorted(st.holdout)), st.true_plant, evals,
+                       time.perf_counter() - t_start, backend, optimizer, opts.n_sub, notes)  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class _Options:
+    """The search options of :func:`identify`."""
+
+    optimizer: str
+    ga: GAConfig
+    de: DEConfig
+    span: float
+    use_polish: bool
+    polish_nfev: int
+    n_sub: int
+    rel_tol: float
+    keep_prior_unexcited: bool
+    progress: Progress | None
+
+    def report(self, stage: str, phase: str) -> Callable[[int, float, int], None] | None:
+        """The progress callback of one phase of a stage (None without ``progress``)."""
+        if self.progress is None:
+            return None
+        progress = self.progress
+        return lambda g, j, n: progress(stage, phase, g, j, n)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Setup:
+    """What :func:`identify` fits: the plan, the experiments (held-out ones named), the stages in order, the
+    starting record, the free and fixed parameters, the fit blocks and the static residuals' scale."""
+
+    plan: Plan
+    prof: Any
+    exps: list[Experiment]
+    holdout: set[str]
+    order: list[str]
+    prior: Any
+    allowed: tuple[str, ...]
+    fixed: tuple[str, ...]
+    blocks: dict[str, Block]
+    tscale: tuple[float, float]
+    true_plant: Any
+
+    def objective(self, names: tuple[str, ...], rec: Any, terms: tuple[Term, ...], opts: _Options) -> Objective:
+        space = build_space(self.prof.params_type, names, rec, opts.span)
+        return Objective(self.plan.profile, rec, space, terms, opts.n_sub, self.tscale)
+
+
+def _setup(logs: Sequence[str | Path | Experiment], validate: Sequence[str | Path | Experiment],
+           stages: Sequence[str] | None, prior: Any, free: Sequence[str] | None, fix: dict[str, float],
+           fit_dt: float | None, opts: _Options) -> _Setup:  # fmt: skip
+    """Load and check the experiments, resolve the plan, the stages and the free parameters."""
     exps = _unique_names([_as_experiment(x) for x in logs] + [_as_experiment(x) for x in validate])
     profiles = sorted({e.profile for e in exps})
     if len(profiles) != 1:
@@ -214,101 +278,97 @@ def identify(
             raise ConfigError(f"stage must be one of {', '.join(STAGE_ORDER)}, got {s!r}")
     order = [s for s in STAGE_ORDER if s in order]
     base = _base_record(plan, exps, prior)
-    fix = dict(fix or {})
     if fix:
         base = build(prof.params_type, {**to_dict(base), **fix}, "fix")
     allowed = tuple(plan.all_free if free is None else free)
     for name in allowed:
-        build_space(prof.params_type, (name,), base, span)  # names a float parameter, else ConfigError
+        build_space(prof.params_type, (name,), base, opts.span)  # names a float parameter, else ConfigError
     allowed = tuple(p for p in allowed if p not in fix)
     fixed = tuple(p for p in plan.anchors if p not in allowed) + tuple(fix)
-    prior_rec = base
     blocks = {e.name: prepare_block(e, fit_dt) for e in exps}
-    tscale = torque_scale(plan.profile, prior_rec)
     trues = [e.true_plant for e in exps]
     true_plant = trues[0] if trues[0] is not None and all(t == trues[0] for t in trues) else None
-    notes: list[str] = []
+    return _Setup(plan, prof, exps, holdout, order, base, allowed, fixed, blocks, torque_scale(plan.profile, base),
+                  true_plant)  # fmt: skip
 
-    def objective(names: tuple[str, ...], rec: Any, terms: tuple[Term, ...]) -> Objective:
-        space = build_space(prof.params_type, names, rec, span)
-        return Objective(plan.profile, rec, space, terms, int(n_sub), tscale)
 
-    def report(stage: str, phase: str) -> Callable[[int, float, int], None] | None:
-        if progress is None:
-            return None
-        return lambda g, j, n: progress(stage, phase, g, j, n)
-
-    current = base
+def _run_stages(ev: Evaluator, st: _Setup, opts: _Options, notes: list[str]) -> tuple[Any, list[StageResult]]:
+    """Each stage in order: a global search (GA or DE; none for ``joint``) from the current record, kept only
+    when it improves the cost, then the least-squares polish; the record carried to the next stage."""
+    current = st.prior
     results: list[StageResult] = []
-    with Evaluator(blocks, workers, client, on_batch) as ev:
-        for stage in order:
-            t0 = time.perf_counter()
-            names = tuple(p for p in (allowed if stage == "joint" else plan.stage(stage).free) if p in allowed)
-            terms = _terms(plan, exps, stage, holdout)
-            if not names or not terms:
-                notes.append(f"stage {stage} skipped: " + ("no free parameter" if not names else "no experiment"))
-                continue
-            obj = objective(names, current, terms)
-            z0 = obj.space.to_z(obj.space.prior)
-            n0 = ev.n_evals
-            J0 = float(ev.costs(obj, z0[None, :])[0])
-            history: list[float] = []
-            if stage == "joint":
-                zg, Jg, eg = z0, J0, 0
-            else:
-                res = (run_ga(ev, obj, z0, ga, report(stage, "ga")) if optimizer == "ga"
-                       else run_de(ev, obj, z0, de, report(stage, "de")))  # fmt: skip
-                zg, Jg, eg, history = res.z, res.cost, res.evals, res.history
-                if Jg > J0:
-                    zg, Jg = z0, J0
-            z, J, ep = zg, Jg, 0
-            if use_polish or stage == "joint":
-                pr = polish(ev, obj, zg, polish_nfev, report(stage, "ls"))
-                z, J, ep = pr.z, pr.cost, pr.evals
-            theta = obj.space.to_theta(z)
-            current = obj.record(theta)
-            results.append(StageResult(stage, names, tuple(t.block for t in terms), optimizer, J0, Jg, J,
-                                       eg + (ev.n_evals - n0 - eg - ep), ep, time.perf_counter() - t0, history,
-                                       dict(zip(names, map(float, theta), strict=True))))  # fmt: skip
-        # confidence on the joint objective
-        conf = None
-        kept: tuple[str, ...] = ()
-        names = tuple(p for p in allowed)
-        terms = _terms(plan, exps, "joint", holdout)
-        if names and terms:
-            for _ in range(2):
-                obj = objective(names, current, terms)
-                z = obj.space.to_z(obj.space.prior)
-                r, G = jacobian(ev, obj, z, central=True)
-                conf = confidence(obj.space, z, r, G, rel_tol)
-                off = tuple(n for n, s in zip(names, conf.status, strict=True) if s == "not excited")
-                if not (keep_prior_unexcited and off):
-                    break
-                kept = kept + off
-                current = dataclasses.replace(current, **{n: getattr(prior_rec, n) for n in off})
-                names = tuple(n for n in names if n not in off)
-                if not names:
-                    conf = None
-                    break
-                obj = objective(names, current, terms)
-                pr = polish(ev, obj, obj.space.to_z(obj.space.prior), polish_nfev, report("joint", "ls"))
-                current = obj.record(obj.space.to_theta(pr.z))
-        evals = ev.n_evals
-        backend = ev.backend
-    free_out = tuple(n for n in allowed if n not in kept) + kept
-    if conf is not None and kept:  # pad the confidence with the parameters put back to their prior
-        k = len(kept)
-        n = len(conf.names)
-        corr = np.full((n + k, n + k), np.nan)
-        corr[:n, :n] = conf.corr
-        inf = np.full(k, np.inf)
-        conf = Confidence(conf.names + kept, np.concatenate([conf.theta, [getattr(current, p) for p in kept]]),
-                          np.concatenate([conf.sd, inf]), np.concatenate([conf.half95, inf]),
-                          conf.status + ("not excited",) * k, corr, conf.kappa, conf.dof)  # fmt: skip
-    fits = _fit_table(plan, exps, blocks, holdout, prior_rec, current, int(n_sub), tscale)
-    return IdentResult(plan.profile, current, prior_rec, results, conf, free_out, fixed, kept, fits,
-                       {e.name: e for e in exps}, blocks, tuple(sorted(holdout)), true_plant, evals,
-                       time.perf_counter() - t_start, backend, optimizer, int(n_sub), notes)  # fmt: skip
+    for stage in st.order:
+        t0 = time.perf_counter()
+        names = tuple(p for p in (st.allowed if stage == "joint" else st.plan.stage(stage).free) if p in st.allowed)
+        terms = _terms(st.plan, st.exps, stage, st.holdout)
+        if not names or not terms:
+            notes.append(f"stage {stage} skipped: " + ("no free parameter" if not names else "no experiment"))
+            continue
+        obj = st.objective(names, current, terms, opts)
+        z0 = obj.space.to_z(obj.space.prior)
+        n0 = ev.n_evals
+        J0 = float(ev.costs(obj, z0[None, :])[0])
+        history: list[float] = []
+        if stage == "joint":
+            zg, Jg, eg = z0, J0, 0
+        else:
+            res = (run_ga(ev, obj, z0, opts.ga, opts.report(stage, "ga")) if opts.optimizer == "ga"
+                   else run_de(ev, obj, z0, opts.de, opts.report(stage, "de")))  # fmt: skip
+            zg, Jg, eg, history = res.z, res.cost, res.evals, res.history
+            if Jg > J0:
+                zg, Jg = z0, J0
+        z, J, ep = zg, Jg, 0
+        if opts.use_polish or stage == "joint":
+            pr = polish(ev, obj, zg, opts.polish_nfev, opts.report(stage, "ls"))
+            z, J, ep = pr.z, pr.cost, pr.evals
+        theta = obj.space.to_theta(z)
+        current = obj.record(theta)
+        results.append(StageResult(stage, names, tuple(t.block for t in terms), opts.optimizer, J0, Jg, J,
+                                   eg + (ev.n_evals - n0 - eg - ep), ep, time.perf_counter() - t0, history,
+                                   dict(zip(names, map(float, theta), strict=True))))  # fmt: skip
+    return current, results
+
+
+def _joint_confidence(ev: Evaluator, st: _Setup, opts: _Options,
+                      current: Any) -> tuple[Any, Confidence | None, tuple[str, ...]]:  # fmt: skip
+    """Confidence on the joint objective; parameters the data do not excite are put back to their prior values
+    (``keep_prior_unexcited``) and the rest polished again, once. Returns the record, the confidence and the
+    parameters put back."""
+    conf = None
+    kept: tuple[str, ...] = ()
+    names = tuple(p for p in st.allowed)
+    terms = _terms(st.plan, st.exps, "joint", st.holdout)
+    if names and terms:
+        for _ in range(2):
+            obj = st.objective(names, current, terms, opts)
+            z = obj.space.to_z(obj.space.prior)
+            r, G = jacobian(ev, obj, z, central=True)
+            conf = confidence(obj.space, z, r, G, opts.rel_tol)
+            off = tuple(n for n, s in zip(names, conf.status, strict=True) if s == "not excited")
+            if not (opts.keep_prior_unexcited and off):
+                break
+            kept = kept + off
+            current = dataclasses.replace(current, **{n: getattr(st.prior, n) for n in off})
+            names = tuple(n for n in names if n not in off)
+            if not names:
+                conf = None
+                break
+            obj = st.objective(names, current, terms, opts)
+            pr = polish(ev, obj, obj.space.to_z(obj.space.prior), opts.polish_nfev, opts.report("joint", "ls"))
+            current = obj.record(obj.space.to_theta(pr.z))
+    return current, conf, kept
+
+
+def _pad_confidence(conf: Confidence, kept: tuple[str, ...], current: Any) -> Confidence:
+    """The confidence padded with the parameters put back to their prior (infinite half-widths)."""
+    k = len(kept)
+    n = len(conf.names)
+    corr = np.full((n + k, n + k), np.nan)
+    corr[:n, :n] = conf.corr
+    inf = np.full(k, np.inf)
+    return Confidence(conf.names + kept, np.concatenate([conf.theta, [getattr(current, p) for p in kept]]),
+                      np.concatenate([conf.sd, inf]), np.concatenate([conf.half95, inf]),
+                      conf.status + ("not excited",) * k, corr, conf.kappa, conf.dof)  # fmt: skip
 
 
 def _fit_table(plan: Plan, exps: list[Experiment], blocks: dict[str, Block], holdout: set[str], prior: Any,

@@ -17,7 +17,7 @@ law's own rows, at offsets the law chooses)::
 
 with r the reaction input of the nominal model: u1 (CE 150) or the main rotor variable w1 (TRMS), the latter
 predicted by the nominal motor model driven by the voltage the actuator applied (exact ZOH,
-:func:`ricsmc.laws.ric_ismc_aware.motor_zoh`). The filter and the motor model advance once per period with
+:func:`ricsmc.synthesis.observer.motor_zoh`). The filter and the motor model advance once per period with
 the previous period's applied u1 (``fb[0, FB_U]``).
 """
 
@@ -30,27 +30,31 @@ from numba import njit
 
 from .._config import ConfigError
 from ..actuator import FB_U
+from ..synthesis.observer import motor_zoh
 from ._spec import DesignModel
-from .ric_ismc_aware import motor_zoh
 
 __all__ = ["axis_bodies", "ff_design", "ff_advance", "ff_gravity", "ff_reaction", "closed_loop_poles", "NF", "NFS"]
 
 # feed-forward parameter block (columns from an offset; row 0 elevation, row 1 azimuth)
-F_TAU_G = 0  # gravity amplitude (row 0) [N*m]
-F_G_OFF = 1  # rad: gravity angle = user angle + offset
-F_REAC_K = 2  # reaction gain K (row 1) [N*m per unit of r]
-F_REAC_R = 3  # Tz / Tp
-F_REAC_E = 4  # exp(-Ts / Tp)
-F_REAC_ROT = 5  # 1: r = w1 (TRMS), 0: r = u1 (CE 150)
-F_MPHI = 6  # 6..9: main motor ZOH transition (2 x 2), row 1
+(
+    F_TAU_G,  # gravity amplitude (row 0) [N*m]
+    F_G_OFF,  # rad: gravity angle = user angle + offset
+    F_REAC_K,  # reaction gain K (row 1) [N*m per unit of r]
+    F_REAC_R,  # Tz / Tp
+    F_REAC_E,  # exp(-Ts / Tp)
+    F_REAC_ROT,  # 1: r = w1 (TRMS), 0: r = u1 (CE 150)
+    F_MPHI,  # 6..9: main motor ZOH transition (2 x 2), row 1
+) = range(7)
 F_MGAM = 10  # 10..11: main motor ZOH input column (2,), row 1
 F_ON = 12  # 1: this axis' model feed-forward is on
 NF = 13
 # feed-forward state block
-FS_WA = 0  # main motor model, first lag stage (row 1)
-FS_WM = 1  # main motor model, rotor variable w1 (row 1)
-FS_Z = 2  # reaction filter state z (row 1) [unit of r]
-NFS = 3
+(
+    FS_WA,  # main motor model, first lag stage (row 1)
+    FS_WM,  # main motor model, rotor variable w1 (row 1)
+    FS_Z,  # reaction filter state z (row 1) [unit of r]
+    NFS,
+) = range(4)
 
 
 def axis_bodies(model: DesignModel, psi: float, path: str) -> tuple[tuple[float, float, float], ...]:

@@ -24,20 +24,23 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from ..actuator import ActuatorDesign
 from ..plants._profile import NominalModel, PlantProfile
 
-__all__ = ["Law", "Design", "DesignModel", "Tunable", "D_SIGMA", "D_DHAT", "D_TAU", "D_RATE", "ND", "DIAG_NAMES"]
+__all__ = ["Law", "Design", "DesignModel", "DesignFn", "StepFn", "Tunable", "D_SIGMA", "D_DHAT", "D_TAU", "D_RATE",
+           "ND", "DIAG_NAMES"]  # fmt: skip
 
-D_SIGMA = 0  # sliding variable or the law's generalised error [rad/s]
-D_DHAT = 1  # disturbance estimate / compensation [N*m]
-D_TAU = 2  # commanded torque [N*m]
-D_RATE = 3  # estimated angular rate [rad/s]
-ND = 4
+(
+    D_SIGMA,  # sliding variable or the law's generalised error [rad/s]
+    D_DHAT,  # disturbance estimate / compensation [N*m]
+    D_TAU,  # commanded torque [N*m]
+    D_RATE,  # estimated angular rate [rad/s]
+    ND,
+) = range(5)
 DIAG_NAMES = ("sigma", "dhat", "tau_cmd", "rate_hat")
 
 
@@ -82,6 +85,19 @@ class Tunable:
         return self.key if self.index is None else f"{self.key}[{self.index}]"
 
 
+class DesignFn(Protocol):
+    """``design(cfg, model, ts, path) -> Design``: the law's parameters and initial state on the nominal model;
+    ``path`` names the config table in errors (ConfigError)."""
+
+    def __call__(self, cfg: Any, model: DesignModel, ts: float, path: str = ..., /) -> Design: ...
+
+
+#: ``step(P, S, t, y, r, fb, cmd, diag) -> None``: one period, writing ``S``, ``cmd`` (3,) and ``diag`` (2, ND)
+#: in place (shapes in the module docstring); ``P`` is the design's params (an array, or any object for a Python
+#: step such as the MPC's); a numba dispatcher when ``Law.compiled``
+StepFn = Callable[[Any, np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+
+
 @dataclass(frozen=True)
 class Law:
     """Registry entry of a control law."""
@@ -89,8 +105,8 @@ class Law:
     kind: str
     summary: str
     config: type  # frozen config record of [controllers.NAME]
-    design: Callable[..., Design]  # design(cfg, model, Ts, path) -> Design
-    step: Callable[..., None]
+    design: DesignFn  # design(cfg, model, Ts, path) -> Design
+    step: StepFn  # step(P, S, t, y, r, fb, cmd, diag), in place
     compiled: bool  # True: a numba dispatcher the compiled loop can bind; False: a Python step
     module: str  # import path of the module holding ``step`` (bound by the kernel generator)
     reference: str = ""  # literature reference of the law

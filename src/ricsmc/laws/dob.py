@@ -49,14 +49,16 @@ __all__ = ["DobConfig", "design", "step", "axis_torque", "q_filter", "q_step_res
 Pair = tuple[float, float]
 
 # parameter columns (one row per axis)
-TS = 0  # s
-A_N = 1  # kg*m^2
-KP = 2  # w^2 [1/s^2]
-KD = 3  # 2 zeta w [1/s]
-WF = 4  # velocity filter natural frequency [rad/s]
-ZF = 5  # velocity filter damping
-NQ = 6  # order n of Q
-PHI = 7  # 7..15: ZOH transition of the Q chain (3 x 3, row major; n = 2 in the upper left)
+(
+    TS,  # s
+    A_N,  # kg*m^2
+    KP,  # w^2 [1/s^2]
+    KD,  # 2 zeta w [1/s]
+    WF,  # velocity filter natural frequency [rad/s]
+    ZF,  # velocity filter damping
+    NQ,  # order n of Q
+    PHI,  # 7..15: ZOH transition of the Q chain (3 x 3, row major; n = 2 in the upper left)
+) = range(8)
 GAM = 16  # 16..18: ZOH input column
 C2 = 19  # 19..21: s^2 Q u = C2 . x + D2 u
 D2 = 22
@@ -65,9 +67,11 @@ FP = 24  # 24..36: model block (ricsmc.laws._baseline)
 NP = FP + NF
 
 # state columns
-VF1 = 0  # velocity filter: filtered angle [rad]
-VF2 = 1  # velocity filter: rate [rad/s]
-XQ = 2  # 2..4: Q chain on q
+(
+    VF1,  # velocity filter: filtered angle [rad]
+    VF2,  # velocity filter: rate [rad/s]
+    XQ,  # 2..4: Q chain on q
+) = range(3)
 XU = 5  # 5..7: Q chain on u = tau_applied - tau_m
 Q_PREV = 8  # angle of the last period [rad]
 TM_PREV = 9  # tau_m of the last period [N*m]

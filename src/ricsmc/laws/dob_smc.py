@@ -30,24 +30,28 @@ __all__ = ["DobSmcConfig", "design", "step", "axis_torque", "LAW"]
 Pair = tuple[float, float]
 
 # parameter columns
-TS = 0  # s
-A_N = 1  # kg*m^2
-LAM = 2  # 1/s
-ETA2 = 3  # switching gain K = a_n lambda2 [N*m]
-PHI_BL = 4  # rad/s
-WF = 5  # rad/s
-ZF = 6  # -
-WQ = 7  # Q-filter bandwidth [rad/s]
-NP = 8
+(
+    TS,  # s
+    A_N,  # kg*m^2
+    LAM,  # 1/s
+    ETA2,  # switching gain K = a_n lambda2 [N*m]
+    PHI_BL,  # rad/s
+    WF,  # rad/s
+    ZF,  # -
+    WQ,  # Q-filter bandwidth [rad/s]
+    NP,
+) = range(9)
 
 # state columns
-VF1 = 0  # velocity filter: filtered angle [rad]
-VF2 = 1  # velocity filter: estimated rate [rad/s]
-F1 = 2  # G(s) q [rad]
-F2 = 3  # s G(s) q [rad/s]
-G1 = 4  # G(s) tau [N*m]
-G2 = 5  # s G(s) tau [N*m/s]
-NS = 6
+(
+    VF1,  # velocity filter: filtered angle [rad]
+    VF2,  # velocity filter: estimated rate [rad/s]
+    F1,  # G(s) q [rad]
+    F2,  # s G(s) q [rad/s]
+    G1,  # G(s) tau [N*m]
+    G2,  # s G(s) tau [N*m/s]
+    NS,
+) = range(7)
 
 
 @dataclass(frozen=True)

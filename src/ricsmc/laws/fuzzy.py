@@ -55,27 +55,31 @@ N_MF = 7
 S0 = 3.0 * SINGLETONS[4]  # slope of F along x (and y) at the origin
 
 # parameter columns (one row per axis)
-TS = 0  # s
-INV_E = 1  # 1/E [1/rad]
-INV_DE = 2  # 1/E' [s/rad]
-U = 3  # output scale [N*m]
-KI = 4  # N*m/(rad*s)
-WF = 5  # velocity filter [rad/s]
-ZF = 6
-INV_TT = 7  # back-calculation 1/Tt [1/s]; 0 = off
-A_FF = 8  # kg*m^2
-B_FF = 9  # N*m*s/rad
-G_MEAS = 10  # 1: gravity at the measured elevation
-TAB = 11  # 11..59: rule table F_ij, row major (i: x label, j: y label)
+(
+    TS,  # s
+    INV_E,  # 1/E [1/rad]
+    INV_DE,  # 1/E' [s/rad]
+    U,  # output scale [N*m]
+    KI,  # N*m/(rad*s)
+    WF,  # velocity filter [rad/s]
+    ZF,
+    INV_TT,  # back-calculation 1/Tt [1/s]; 0 = off
+    A_FF,  # kg*m^2
+    B_FF,  # N*m*s/rad
+    G_MEAS,  # 1: gravity at the measured elevation
+    TAB,  # 11..59: rule table F_ij, row major (i: x label, j: y label)
+) = range(12)
 FP = TAB + N_MF * N_MF  # model feed-forward block
 NP = FP + NF
 
 # state columns
-VF1 = 0
-VF2 = 1
-IE = 2  # integral of e [rad*s]
-TAU_PREV = 3  # N*m
-FS = 4
+(
+    VF1,
+    VF2,
+    IE,  # integral of e [rad*s]
+    TAU_PREV,  # N*m
+    FS,
+) = range(5)
 NS = FS + NFS
 
 

@@ -55,14 +55,16 @@ __all__ = ["LqgConfig", "design", "step", "LAW", "lqr_gain", "kalman_gain", "Lqg
 Pair = tuple[float, float]
 
 # misc parameter row MISC (float64 (NMISC,))
-M_TS = 0  # s
-M_AW = 1  # 1: conditional integration
-M_NX = 2  # plant states of the reduced model
-M_IPSI = 3  # index of psi, dpsi, phi, dphi in the reduced model
-M_IDPSI = 4
-M_IPHI = 5
-M_IDPHI = 6
-M_UMIN = 7  # 7, 8: input limits [MU | V]
+(
+    M_TS,  # s
+    M_AW,  # 1: conditional integration
+    M_NX,  # plant states of the reduced model
+    M_IPSI,  # index of psi, dpsi, phi, dphi in the reduced model
+    M_IDPSI,
+    M_IPHI,
+    M_IDPHI,
+    M_UMIN,  # 7, 8: input limits [MU | V]
+) = range(8)
 M_UMAX = 9  # 9, 10
 NMISC = 11
 

@@ -51,25 +51,29 @@ __all__ = ["PidConfig", "design", "step", "axis_torque", "pid_gains", "LAW"]
 Pair = tuple[float, float]
 
 # parameter columns (one row per axis)
-TS = 0  # s
-KP = 1  # N*m/rad
-KI = 2  # N*m/(rad*s)
-KD = 3  # N*m*s/rad
-WF = 4  # derivative (velocity) filter natural frequency [rad/s]
-ZF = 5  # its damping [-]
-INV_TT = 6  # 1/Tt of the back-calculation [1/s]; 0 = no anti-windup
-A_FF = 7  # inertia of the reference feed-forward [kg*m^2] (0 = off)
-B_FF = 8  # viscous coefficient of the reference feed-forward [N*m*s/rad]
-G_MEAS = 9  # 1: gravity at the measured elevation, 0: at the reference
-FP = 10  # 10..22: model feed-forward block (ricsmc.laws._baseline)
+(
+    TS,  # s
+    KP,  # N*m/rad
+    KI,  # N*m/(rad*s)
+    KD,  # N*m*s/rad
+    WF,  # derivative (velocity) filter natural frequency [rad/s]
+    ZF,  # its damping [-]
+    INV_TT,  # 1/Tt of the back-calculation [1/s]; 0 = no anti-windup
+    A_FF,  # inertia of the reference feed-forward [kg*m^2] (0 = off)
+    B_FF,  # viscous coefficient of the reference feed-forward [N*m*s/rad]
+    G_MEAS,  # 1: gravity at the measured elevation, 0: at the reference
+    FP,  # 10..22: model feed-forward block (ricsmc.laws._baseline)
+) = range(11)
 NP = FP + NF
 
 # state columns
-VF1 = 0  # velocity filter: filtered angle [rad]
-VF2 = 1  # velocity filter: rate estimate [rad/s]
-IE = 2  # integral of e [rad*s]
-TAU_PREV = 3  # torque commanded last period [N*m]
-FS = 4  # 4..6: model feed-forward state block
+(
+    VF1,  # velocity filter: filtered angle [rad]
+    VF2,  # velocity filter: rate estimate [rad/s]
+    IE,  # integral of e [rad*s]
+    TAU_PREV,  # torque commanded last period [N*m]
+    FS,  # 4..6: model feed-forward state block
+) = range(5)
 NS = FS + NFS
 
 

@@ -53,9 +53,11 @@ __all__ = ["PlqConfig", "design", "step", "LAW", "PlqPoint", "output_lq_cost", "
 Pair = tuple[float, float]
 NO = 6  # outputs of the gain: e_psi, e_phi, v_psi, v_phi, z_psi, z_phi
 
-M_TS = 0
-M_AW = 1
-M_WF = 2  # 2, 3: filter cutoffs [rad/s]
+(
+    M_TS,
+    M_AW,
+    M_WF,  # 2, 3: filter cutoffs [rad/s]
+) = range(3)
 M_ZF = 4
 M_UMIN = 5  # 5, 6
 M_UMAX = 7  # 7, 8

@@ -31,23 +31,27 @@ __all__ = ["RicIsmcConfig", "design", "step", "axis_torque", "LAW"]
 Pair = tuple[float, float]
 
 # parameter columns (one row per axis)
-TS = 0  # sample time [s]
-A_N = 1  # nominal inertia a_n [kg*m^2]
-LAM = 2  # surface gain Lambda [1/s]
-ETA1 = 3  # RIC gain eta1 = a_n lambda1 [N*m*s/rad]
-ETA2 = 4  # switching gain eta2 = a_n lambda2 [N*m]
-KK = 5  # k of (27), in [0, 1)
-PHI_BL = 6  # boundary layer width of sat(sigma/Phi) [rad/s]; 0 = sgn
-WF = 7  # velocity filter natural frequency [rad/s]
-ZF = 8  # velocity filter damping [-]
-AW = 9  # 1: conditional-integration anti-windup
-NP = 10
+(
+    TS,  # sample time [s]
+    A_N,  # nominal inertia a_n [kg*m^2]
+    LAM,  # surface gain Lambda [1/s]
+    ETA1,  # RIC gain eta1 = a_n lambda1 [N*m*s/rad]
+    ETA2,  # switching gain eta2 = a_n lambda2 [N*m]
+    KK,  # k of (27), in [0, 1)
+    PHI_BL,  # boundary layer width of sat(sigma/Phi) [rad/s]; 0 = sgn
+    WF,  # velocity filter natural frequency [rad/s]
+    ZF,  # velocity filter damping [-]
+    AW,  # 1: conditional-integration anti-windup
+    NP,
+) = range(11)
 
 # state columns
-VF1 = 0  # velocity filter: filtered angle [rad]
-VF2 = 1  # velocity filter: estimated rate [rad/s]
-IE = 2  # integral of the tracking error [rad*s]
-NS = 3
+(
+    VF1,  # velocity filter: filtered angle [rad]
+    VF2,  # velocity filter: estimated rate [rad/s]
+    IE,  # integral of the tracking error [rad*s]
+    NS,
+) = range(4)
 
 
 @dataclass(frozen=True)

@@ -36,18 +36,17 @@ Extensions (each can be switched off; all off, the law is ``ric-ismc`` to the la
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numba import njit
 
 from .._config import ConfigError, param
 from ..actuator import FB_SIDE, FB_U, ActuatorDesign, inverse_propeller
 from ..synthesis.estimator import velocity_filter_update
+from ..synthesis.observer import motor_zoh, observer_gain, observer_model
 from ..synthesis.surface import sliding_variable, switching
 from ._common import check_velocity_filter, preload_sigma, sliding_band
 from ._spec import D_DHAT, D_RATE, D_SIGMA, D_TAU, Design, DesignModel, Law, Tunable
@@ -57,18 +56,20 @@ __all__ = ["RicIsmcAwareConfig", "design", "step", "LAW", "observer_gain", "moto
 Pair = tuple[float, float]
 
 # parameter columns (one row per axis; cross-axis model terms sit in the row of the axis they act on)
-TS = 0  # s
-A_N = 1  # kg*m^2
-LAM = 2  # 1/s
-ETA1 = 3  # N*m*s/rad
-ETA2 = 4  # N*m
-KK = 5  # k of (27)
-PHI_BL = 6  # rad/s
-WF = 7  # velocity filter [rad/s] (estimator = "filter")
-ZF = 8
-AW = 9  # 1: conditional integration
-OBS = 10  # 1: observer, 0: velocity filter
-AD = 11  # 11..19: observer Ad (3 x 3, row major)
+(
+    TS,  # s
+    A_N,  # kg*m^2
+    LAM,  # 1/s
+    ETA1,  # N*m*s/rad
+    ETA2,  # N*m
+    KK,  # k of (27)
+    PHI_BL,  # rad/s
+    WF,  # velocity filter [rad/s] (estimator = "filter")
+    ZF,
+    AW,  # 1: conditional integration
+    OBS,  # 1: observer, 0: velocity filter
+    AD,  # 11..19: observer Ad (3 x 3, row major)
+) = range(12)
 BD = 20  # 20..22: observer Bd (3,)
 LG = 23  # 23..25: observer gain L (3,)
 MPHI = 26  # 26..29: motor ZOH transition (2 x 2)
@@ -108,23 +109,25 @@ FFB = 67  # k_f [1/s]: friction compensated at the demanded rate r' - k_f (q_hat
 NP = 68
 
 # state columns
-VF1 = 0  # velocity filter: filtered angle [rad]
-VF2 = 1  # velocity filter: rate [rad/s]
-IE = 2  # integral of e [rad*s]
-QH = 3  # observer: angle [rad]
-VH = 4  # observer: rate [rad/s]
-DH = 5  # observer: disturbance torque [N*m]
-WA = 6  # motor model, first lag stage [rotor variable]
-WM = 7  # motor model, rotor variable (speed)
-ZR = 8  # reaction-torque filter state (azimuth row)
-TK = 9  # modelled torques but the rotor's and the disturbance d, at the last estimates [N*m]
-KG = 10  # its gravity part
-KF = 11  # its friction part
-KC = 12  # its coupling part
-RU = 13  # low-passed u1 driving the reaction model (azimuth row)
-TF = 14  # low-passed torque demand [N*m]
-D1H = 15  # observer: disturbance rate [N*m/s] (observer_order = 4)
-NS = 16
+(
+    VF1,  # velocity filter: filtered angle [rad]
+    VF2,  # velocity filter: rate [rad/s]
+    IE,  # integral of e [rad*s]
+    QH,  # observer: angle [rad]
+    VH,  # observer: rate [rad/s]
+    DH,  # observer: disturbance torque [N*m]
+    WA,  # motor model, first lag stage [rotor variable]
+    WM,  # motor model, rotor variable (speed)
+    ZR,  # reaction-torque filter state (azimuth row)
+    TK,  # modelled torques but the rotor's and the disturbance d, at the last estimates [N*m]
+    KG,  # its gravity part
+    KF,  # its friction part
+    KC,  # its coupling part
+    RU,  # low-passed u1 driving the reaction model (azimuth row)
+    TF,  # low-passed torque demand [N*m]
+    D1H,  # observer: disturbance rate [N*m/s] (observer_order = 4)
+    NS,
+) = range(17)
 
 
 @dataclass(frozen=True)
@@ -177,83 +180,6 @@ class RicIsmcAwareConfig:
                                     "compensation is evaluated at the demanded rate r' - k_f (q_hat - r) instead of "
                                     "r', so that near standstill it pushes the axis towards the reference instead "
                                     "of leaving the Coulomb friction to the slow integral; 0 = r'")  # fmt: skip
-
-
-def observer_gain(ad: np.ndarray, omega_o: float, ts: float) -> np.ndarray:
-    """Gain L (n,) placing the n eigenvalues of (I - L C) Ad, C = (1, 0, ..., 0), at exp(-omega_o Ts).
-
-    (I - L C) Ad = Ad - L (C Ad): the observer of the pair (Ad, C Ad); Ackermann's formula
-    L = phi(Ad) O^-1 e_n with O = [C Ad; C Ad^2; ...; C Ad^n] and phi(z) = (z - p)^n (n = 3 or 4).
-    """
-    n = ad.shape[0]
-    p = math.exp(-omega_o * ts)
-    c = np.zeros(n)
-    c[0] = 1.0
-    rows = [c @ np.linalg.matrix_power(ad, j) for j in range(1, n + 1)]
-    obs = np.vstack(rows)
-    eye = np.eye(n)
-    phi = ad - p * eye
-    for _ in range(n - 1):
-        phi = phi @ (ad - p * eye)
-    e_n = np.zeros(n)
-    e_n[-1] = 1.0
-    return phi @ np.linalg.solve(obs, e_n)
-
-
-def _frozen(*arrays: np.ndarray) -> Any:
-    """Read-only arrays (results of the cached design functions are shared between calls)."""
-    for a in arrays:
-        a.setflags(write=False)
-    return arrays
-
-
-@functools.lru_cache(maxsize=64)
-def motor_zoh(order: int, t_m: float, gain: float, ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact ZOH of gain/(T s + 1)^order with states (first stage, speed): Phi (2, 2), Gamma (2,), and the row
-    ``avg`` (3,) giving the mean speed over the period, avg . (first stage, speed, u) = (1/Ts) int w dt.
-
-    ``order = 0`` is an ideal actuator: the speed over the period is gain * u (Phi = 0, Gamma = (0, gain)).
-    """
-    if order == 0:
-        return _frozen(np.zeros((2, 2)), np.array([0.0, gain]), np.array([0.0, 0.0, gain]))
-    if order == 2:
-        a = np.array([[-1.0 / t_m, 0.0], [1.0 / t_m, -1.0 / t_m]])
-        b = np.array([gain / t_m, 0.0])
-    elif order == 1:
-        a = np.array([[0.0, 0.0], [0.0, -1.0 / t_m]])
-        b = np.array([0.0, gain / t_m])
-    else:
-        raise ConfigError(f"motor_order must be 0, 1 or 2, got {order}")
-    # z = (x, u) with u' = 0: z' = M z; [[M, I], [0, 0]] Ts gives exp(M Ts) and int_0^Ts exp(M s) ds
-    m = np.zeros((3, 3))
-    m[:2, :2], m[:2, 2] = a, b
-    big = np.zeros((6, 6))
-    big[:3, :3], big[:3, 3:] = m * ts, np.eye(3) * ts
-    e = scipy.linalg.expm(big)
-    phi, gam = e[:2, :2].copy(), e[:2, 2].copy()
-    avg = e[1, 3:6] / ts  # speed row of the integral
-    if order == 1:
-        phi[0, 0], gam[0] = 1.0, 0.0  # the unused first stage holds
-        avg[0] = 0.0
-    return _frozen(phi, gam, avg.copy())
-
-
-@functools.lru_cache(maxsize=64)
-def _observer_model(a_n: float, ts: float, order: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH (Ad, Bd) of q'' = (tau + d)/a_n with d' = 0, states (q, q', d) (order 3), or d' = d1, d1' = 0,
-    states (q, q', d, d1) (order 4); input tau."""
-    if order == 3:
-        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0 / a_n], [0.0, 0.0, 0.0]])
-        b = np.array([0.0, 1.0 / a_n, 0.0])
-    else:
-        a = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0 / a_n, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
-        b = np.array([0.0, 1.0 / a_n, 0.0, 0.0])
-    n = order
-    m = np.zeros((n + 1, n + 1))
-    m[:n, :n] = a * ts
-    m[:n, n] = b * ts
-    e = scipy.linalg.expm(m)
-    return _frozen(e[:n, :n].copy(), e[:n, n].copy())
 
 
 @njit(inline="always")
@@ -381,56 +307,47 @@ def step(P, S, t, y, r, fb, cmd, diag):
         diag[i, D_RATE] = rate
 
 
-def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
-           path: str = "controllers.ric-ismc-aware") -> Design:  # fmt: skip
-    """Parameters (2, NP) and state (2, NS) on the nominal model (see the module docstring)."""
-    obs = cfg.estimator == "observer"
-    if not obs:
-        check_velocity_filter(path, cfg.velocity_cutoff, cfg.velocity_damping, ts)
-    nom = model.nominal
-    for i, ax in enumerate(("elevation", "azimuth")):
-        if obs and cfg.observer_bandwidth[i] * ts >= 1.0:
-            raise ConfigError(f"{path}.observer_bandwidth[{i}] ({ax}) must be < 1/Ts = {1 / ts:g} rad/s, got "
-                              f"{cfg.observer_bandwidth[i]:g}")  # fmt: skip
-    P = np.zeros((2, NP))
-    S = np.zeros((2, NS))
-    for i in range(2):
-        p = P[i]
-        a_n = nom.inertia[i]
-        p[TS], p[A_N], p[LAM] = ts, a_n, cfg.Lambda[i]
-        p[ETA1], p[ETA2] = a_n * cfg.lambda1[i], a_n * cfg.lambda2[i]
-        p[KK], p[PHI_BL] = cfg.k, cfg.boundary_layer[i]
-        p[WF], p[ZF] = cfg.velocity_cutoff[i], cfg.velocity_damping
-        p[AW] = 1.0 if cfg.anti_windup else 0.0
-        p[OBS] = 1.0 if obs else 0.0
-        ad, bd = _observer_model(a_n, ts)
-        p[AD : AD + 9], p[BD : BD + 3] = ad.ravel(), bd
-        if obs and cfg.observer_order[i] == 4:
-            ad4, _ = _observer_model(a_n, ts, 4)
-            p[AD : AD + 9] = ad4[:3, :3].ravel()
-            p[AX4 : AX4 + 3] = ad4[:3, 3]
-            gain = observer_gain(ad4, cfg.observer_bandwidth[i], ts)
-            p[LG : LG + 3], p[LG4] = gain[:3], gain[3]
-        elif obs:
-            p[LG : LG + 3] = observer_gain(ad, cfg.observer_bandwidth[i], ts)
-        phi, gam, avg = motor_zoh(nom.motor_order[i], nom.motor_T[i], nom.motor_gain[i], ts)
-        p[MPHI : MPHI + 4], p[MGAM : MGAM + 2], p[MAVG : MAVG + 3] = phi.ravel(), gam, avg
-        p[PA], p[PB] = nom.prop_a[i], nom.prop_b[i]
-        p[VISC], p[COUL], p[INV_VC] = nom.viscous[i], nom.coulomb[i], 1.0 / nom.v_coulomb
-        p[C_GRAV] = 1.0 if cfg.compensate_gravity else 0.0
-        p[C_FRIC] = 1.0 if cfg.compensate_friction else 0.0
-        p[C_COUP] = 1.0 if cfg.compensate_coupling else 0.0
-        p[MINV] = 1.0 if cfg.motor_inversion == "model" else 0.0
-        p[MT_G] = nom.motor_T[i] / cfg.motor_tc[i]
-        p[MGAIN], p[MSIGN], p[MORD] = nom.motor_gain[i], 1.0 if nom.prop_signed[i] else 0.0, nom.motor_order[i]
-        p[CINT] = 1.0 if cfg.integrator == "conditional" else 0.0
-        p[FREF] = 1.0 if cfg.friction_rate == "reference" else 0.0
-        vs = cfg.friction_smoothing[i]
-        p[INV_VS] = 1.0 / vs if vs > 0.0 else 1.0 / nom.v_coulomb
-        p[FFB] = cfg.friction_feedback[i]
-        p[C_DIST] = cfg.disturbance_gain[i]
-        tcf = cfg.command_filter_tc[i]
-        p[CMD_F] = math.exp(-ts / tcf) if tcf > 0.0 else 0.0
+def _axis_params(p: np.ndarray, i: int, cfg: RicIsmcAwareConfig, nom: Any, ts: float, obs: bool) -> None:
+    """Row ``i`` of P: gains, estimator, motor model and compensation switches of one axis."""
+    a_n = nom.inertia[i]
+    p[TS], p[A_N], p[LAM] = ts, a_n, cfg.Lambda[i]
+    p[ETA1], p[ETA2] = a_n * cfg.lambda1[i], a_n * cfg.lambda2[i]
+    p[KK], p[PHI_BL] = cfg.k, cfg.boundary_layer[i]
+    p[WF], p[ZF] = cfg.velocity_cutoff[i], cfg.velocity_damping
+    p[AW] = 1.0 if cfg.anti_windup else 0.0
+    p[OBS] = 1.0 if obs else 0.0
+    ad, bd = observer_model(a_n, ts)
+    p[AD : AD + 9], p[BD : BD + 3] = ad.ravel(), bd
+    if obs and cfg.observer_order[i] == 4:
+        ad4, _ = observer_model(a_n, ts, 4)
+        p[AD : AD + 9] = ad4[:3, :3].ravel()
+        p[AX4 : AX4 + 3] = ad4[:3, 3]
+        gain = observer_gain(ad4, cfg.observer_bandwidth[i], ts)
+        p[LG : LG + 3], p[LG4] = gain[:3], gain[3]
+    elif obs:
+        p[LG : LG + 3] = observer_gain(ad, cfg.observer_bandwidth[i], ts)
+    phi, gam, avg = motor_zoh(nom.motor_order[i], nom.motor_T[i], nom.motor_gain[i], ts)
+    p[MPHI : MPHI + 4], p[MGAM : MGAM + 2], p[MAVG : MAVG + 3] = phi.ravel(), gam, avg
+    p[PA], p[PB] = nom.prop_a[i], nom.prop_b[i]
+    p[VISC], p[COUL], p[INV_VC] = nom.viscous[i], nom.coulomb[i], 1.0 / nom.v_coulomb
+    p[C_GRAV] = 1.0 if cfg.compensate_gravity else 0.0
+    p[C_FRIC] = 1.0 if cfg.compensate_friction else 0.0
+    p[C_COUP] = 1.0 if cfg.compensate_coupling else 0.0
+    p[MINV] = 1.0 if cfg.motor_inversion == "model" else 0.0
+    p[MT_G] = nom.motor_T[i] / cfg.motor_tc[i]
+    p[MGAIN], p[MSIGN], p[MORD] = nom.motor_gain[i], 1.0 if nom.prop_signed[i] else 0.0, nom.motor_order[i]
+    p[CINT] = 1.0 if cfg.integrator == "conditional" else 0.0
+    p[FREF] = 1.0 if cfg.friction_rate == "reference" else 0.0
+    vs = cfg.friction_smoothing[i]
+    p[INV_VS] = 1.0 / vs if vs > 0.0 else 1.0 / nom.v_coulomb
+    p[FFB] = cfg.friction_feedback[i]
+    p[C_DIST] = cfg.disturbance_gain[i]
+    tcf = cfg.command_filter_tc[i]
+    p[CMD_F] = math.exp(-ts / tcf) if tcf > 0.0 else 0.0
+
+
+def _coupling_params(P: np.ndarray, cfg: RicIsmcAwareConfig, nom: Any, ts: float) -> None:
+    """The known-torque model: gravity on the elevation row, gyroscopic, centrifugal and reaction terms."""
     P[0, TAU_G], P[0, G_OFF] = nom.tau_g, nom.gravity_offset
     P[1, G_OFF] = nom.gravity_offset
     P[0, GYRO], P[0, GYRO_TQ], P[0, CENTRI] = nom.gyro, 1.0 if nom.gyro_from_torque else 0.0, nom.centrifugal
@@ -439,7 +356,13 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
     P[1, REAC_E] = math.exp(-ts / nom.reaction_Tp)
     P[1, REAC_ROT] = 1.0 if nom.reaction_from_rotor else 0.0
     P[1, REAC_F] = math.exp(-ts / cfg.reaction_filter_tc) if cfg.reaction_filter_tc > 0.0 else 0.0
-    # start: observer at the measured angles and at rest, rotor models at the applied inputs' steady state
+
+
+def _start_state(P: np.ndarray, cfg: RicIsmcAwareConfig, model: DesignModel, obs: bool) -> np.ndarray:
+    """S at the start: observer at the measured angles and at rest, rotor models at the applied inputs' steady
+    state, the modelled torques at rest, and (``preload_integrator``) the integral that delivers the trim."""
+    nom = model.nominal
+    S = np.zeros((2, NS))
     w0 = [model.u0[i] * nom.motor_gain[i] for i in range(2)]
     for i in range(2):
         S[i, VF1] = S[i, QH] = model.y0[i]
@@ -464,10 +387,28 @@ def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
             if P[i, ETA1] > 0.0:
                 target = (tau0 - comp) * (1.0 - cfg.k)
                 S[i, IE] = preload_sigma(-target, P[i, ETA1], P[i, ETA2], P[i, PHI_BL]) / P[i, LAM] ** 2
+    return S
+
+
+def design(cfg: RicIsmcAwareConfig, model: DesignModel, ts: float,
+           path: str = "controllers.ric-ismc-aware") -> Design:  # fmt: skip
+    """Parameters (2, NP) and state (2, NS) on the nominal model (see the module docstring)."""
+    obs = cfg.estimator == "observer"
+    if not obs:
+        check_velocity_filter(path, cfg.velocity_cutoff, cfg.velocity_damping, ts)
+    for i, ax in enumerate(("elevation", "azimuth")):
+        if obs and cfg.observer_bandwidth[i] * ts >= 1.0:
+            raise ConfigError(f"{path}.observer_bandwidth[{i}] ({ax}) must be < 1/Ts = {1 / ts:g} rad/s, got "
+                              f"{cfg.observer_bandwidth[i]:g}")  # fmt: skip
+    if cfg.motor_inversion == "model" and not obs:
+        raise ConfigError(f"{path}.motor_inversion = 'model' needs estimator = 'observer' (the motor model is "
+                          f"the observer's)")  # fmt: skip
+    P = np.zeros((2, NP))
+    for i in range(2):
+        _axis_params(P[i], i, cfg, model.nominal, ts, obs)
+    _coupling_params(P, cfg, model.nominal, ts)
+    S = _start_state(P, cfg, model, obs)
     if cfg.motor_inversion == "model":
-        if not obs:
-            raise ConfigError(f"{path}.motor_inversion = 'model' needs estimator = 'observer' (the motor model is "
-                              f"the observer's)")  # fmt: skip
         act = ActuatorDesign("voltage")
     else:
         act = ActuatorDesign("torque", cfg.lead_stages, cfg.lead_tc)

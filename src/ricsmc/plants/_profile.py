@@ -33,6 +33,21 @@ __all__ = ["PlantProfile", "NominalModel", "Pair"]
 Pair = tuple[float, float]
 
 
+def pack_by_name(record_type: Any, params: Any, derived: Mapping[str, float]) -> Any:
+    """The kernel's flat float record ``record_type`` (a NamedTuple) filled by field name: ``derived[name]`` when
+    given, else ``params.<name>`` as a float. The record's declaration is the one source of its layout, so
+    reordering its fields cannot misplace a value. ValueError when a derived name is not a field, or a field is
+    neither derived nor an attribute of ``params``."""
+    fields = record_type._fields
+    extra = sorted(set(derived) - set(fields))
+    if extra:
+        raise ValueError(f"{record_type.__name__}: derived values {extra} are not fields of the kernel record")
+    missing = [f for f in fields if f not in derived and not hasattr(params, f)]
+    if missing:
+        raise ValueError(f"{record_type.__name__}: fields {missing} are neither derived nor parameters")
+    return record_type(**{f: float(derived[f]) if f in derived else float(getattr(params, f)) for f in fields})
+
+
 @dataclass(frozen=True)
 class NominalModel:
     """The controllers' prior: the nominal two-axis rotorcraft model shared by the CE 150 and the TRMS.

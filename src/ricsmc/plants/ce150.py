@@ -28,7 +28,8 @@ import numpy as np
 from numba import njit
 
 from .._config import ConfigError, param
-from ._profile import NominalModel, PlantProfile
+from ._profile import NominalModel, PlantProfile, pack_by_name
+from ._stops import two_axis_stops
 
 __all__ = [
     "CE150Params", "KernelParams", "kernel_params", "PROFILE", "G",
@@ -39,17 +40,19 @@ __all__ = [
 G = 9.81  # m/s^2
 
 # state indices
-PSI = 0  # elevation from the downward vertical [rad]
-DPSI = 1  # elevation rate [rad/s]
-PHI = 2  # azimuth [rad]
-DPHI = 3  # azimuth rate [rad/s]
-W1A = 4  # main motor, first lag stage [MU]
-W1 = 5  # main propeller speed omega1 [MU] (static gain 1)
-W2A = 6  # tail motor, first lag stage [MU]
-W2 = 7  # tail propeller speed omega2 [MU]
-ZR = 8  # reaction-torque filter state [MU]
-XB = 9  # ballast position x_b [MU of stroke]
-NX = 10
+(
+    PSI,  # elevation from the downward vertical [rad]
+    DPSI,  # elevation rate [rad/s]
+    PHI,  # azimuth [rad]
+    DPHI,  # azimuth rate [rad/s]
+    W1A,  # main motor, first lag stage [MU]
+    W1,  # main propeller speed omega1 [MU] (static gain 1)
+    W2A,  # tail motor, first lag stage [MU]
+    W2,  # tail propeller speed omega2 [MU]
+    ZR,  # reaction-torque filter state [MU]
+    XB,  # ballast position x_b [MU of stroke]
+    NX,
+) = range(11)
 STATE_NAMES = ("psi", "dpsi", "phi", "dphi", "w1a", "w1", "w2a", "w2", "zr", "xb")
 TORQUE_NAMES = ("tau1", "tau2", "tau_r", "tau_cf", "tau_G", "tau_ballast", "tau_ext_psi", "tau_ext_phi",
                 "a_phi", "da_phi")  # fmt: skip
@@ -183,18 +186,17 @@ class KernelParams(NamedTuple):
 
 
 def kernel_params(p: CE150Params) -> KernelParams:
-    """Pack a validated record into the kernel's flat float tuple."""
-    return KernelParams(
-        p.a_psi, p.B_psi, p.C_psi, p.tau_g, p.m_l, p.k_G, p.a_phi,
-        1.0 if p.inertia_model == "sin" else 0.0,
-        1.0 if p.centrifugal == "lagrangian" else 0.0,
-        p.B_phi, p.C_phi, p.v_coulomb, p.T1, p.a1, p.b1, p.T2, p.a2, p.b2, p.K, p.Tz, p.Tp, p.K_b, p.T_b,
-        math.radians(p.psi_min_deg) + HALF_PI, math.radians(p.psi_max_deg) + HALF_PI,
-        math.radians(p.phi_min_deg), math.radians(p.phi_max_deg),
-        p.restitution, p.u1_min, p.u1_max, p.u2_min, p.u2_max, p.u3_min, p.u3_max,
-        1.0 / p.a_psi, 1.0 / p.a_phi, 1.0 / p.T1, 1.0 / p.T2, 1.0 / p.Tp, 1.0 / p.T_b, 1.0 / p.v_coulomb,
-        p.Tz / p.Tp,
-    )  # fmt: skip
+    """Pack a validated record into the kernel's flat float tuple, by field name (:func:`pack_by_name`): the
+    record's own parameters, plus these derived ones."""
+    derived = {
+        "sin_inertia": 1.0 if p.inertia_model == "sin" else 0.0,
+        "lagrangian_cf": 1.0 if p.centrifugal == "lagrangian" else 0.0,
+        "psi_lo": math.radians(p.psi_min_deg) + HALF_PI, "psi_hi": math.radians(p.psi_max_deg) + HALF_PI,
+        "phi_lo": math.radians(p.phi_min_deg), "phi_hi": math.radians(p.phi_max_deg),
+        "inv_a_psi": 1.0 / p.a_psi, "inv_a_phi": 1.0 / p.a_phi, "inv_T1": 1.0 / p.T1, "inv_T2": 1.0 / p.T2,
+        "inv_Tp": 1.0 / p.Tp, "inv_T_b": 1.0 / p.T_b, "inv_v_coulomb": 1.0 / p.v_coulomb, "ratio_r": p.Tz / p.Tp,
+    }  # fmt: skip
+    return pack_by_name(KernelParams, p, derived)  # type: ignore[no-any-return]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -251,36 +253,14 @@ def rhs_into(t, x, u, p, dtq, out):
     out[XB] = (u3 - x[XB]) * p.inv_T_b  # ballast servo
 
 
+if (PSI, DPSI, PHI, DPHI) != (0, 1, 2, 3):  # pragma: no cover - the layout two_axis_stops relies on
+    raise RuntimeError("state layout: PSI, DPSI, PHI, DPHI must be the first four columns")
+
+
 @njit(inline="always")
 def apply_stops(x, p):
-    """Project the state onto the mechanical stops (a hard break after each integration substep).
-
-    A body past a stop is put back on it and its velocity into the stop is reversed and scaled by the
-    coefficient of restitution (0 = inelastic). Returns 1 if a stop was hit, else 0.
-    """
-    hit = 0
-    e = p.restitution
-    if x[PSI] < p.psi_lo:
-        x[PSI] = p.psi_lo
-        if x[DPSI] < 0.0:
-            x[DPSI] = -e * x[DPSI]
-        hit = 1
-    elif x[PSI] > p.psi_hi:
-        x[PSI] = p.psi_hi
-        if x[DPSI] > 0.0:
-            x[DPSI] = -e * x[DPSI]
-        hit = 1
-    if x[PHI] < p.phi_lo:
-        x[PHI] = p.phi_lo
-        if x[DPHI] < 0.0:
-            x[DPHI] = -e * x[DPHI]
-        hit = 1
-    elif x[PHI] > p.phi_hi:
-        x[PHI] = p.phi_hi
-        if x[DPHI] > 0.0:
-            x[DPHI] = -e * x[DPHI]
-        hit = 1
-    return hit
+    """Project the state onto the mechanical stops (:func:`ricsmc.plants._stops.two_axis_stops`); 1 if hit."""
+    return two_axis_stops(x, p)
 
 
 @njit(inline="always")

@@ -28,7 +28,8 @@ import numpy as np
 from numba import njit
 
 from .._config import ConfigError, param
-from ._profile import NominalModel, PlantProfile
+from ._profile import NominalModel, PlantProfile, pack_by_name
+from ._stops import two_axis_stops
 
 __all__ = [
     "TRMSParams", "KernelParams", "kernel_params", "PROFILE",
@@ -37,14 +38,16 @@ __all__ = [
 ]  # fmt: skip
 
 # state indices
-PSI = 0  # pitch from the hanging equilibrium [rad]
-DPSI = 1  # pitch rate [rad/s]
-PHI = 2  # yaw [rad]
-DPHI = 3  # yaw rate [rad/s]
-TAU1 = 4  # main motor output tau_1 [V] (static gain k1/T10 from u1)
-TAU2 = 5  # tail motor output tau_2 [V]
-ZR = 6  # reaction-torque filter state z = tau_1/(Tp s + 1) [V]
-NX = 7
+(
+    PSI,  # pitch from the hanging equilibrium [rad]
+    DPSI,  # pitch rate [rad/s]
+    PHI,  # yaw [rad]
+    DPHI,  # yaw rate [rad/s]
+    TAU1,  # main motor output tau_1 [V] (static gain k1/T10 from u1)
+    TAU2,  # tail motor output tau_2 [V]
+    ZR,  # reaction-torque filter state z = tau_1/(Tp s + 1) [V]
+    NX,
+) = range(8)
 STATE_NAMES = ("psi", "dpsi", "phi", "dphi", "tau1", "tau2", "zr")
 TORQUE_NAMES = ("M1", "M2", "M_R", "M_gy", "M_g", "tau_ext_psi", "tau_ext_phi")
 MAX_RATE = 200.0  # rad/s: body rates beyond this mean the integration has diverged
@@ -146,14 +149,12 @@ class KernelParams(NamedTuple):
 
 
 def kernel_params(p: TRMSParams) -> KernelParams:
-    """Pack a validated record into the kernel's flat float tuple."""
-    return KernelParams(
-        p.I1, p.I2, p.a1, p.b1, p.a2, p.b2, p.Mg, p.B1_psi, p.B2_psi, p.B1_phi, p.B2_phi, p.Kgy,
-        p.k1, p.T11, p.T10, p.k2, p.T21, p.T20, p.kc, p.T0, p.Tp, p.v_coulomb,
-        math.radians(p.psi_min_deg), math.radians(p.psi_max_deg),
-        math.radians(p.phi_min_deg), math.radians(p.phi_max_deg),
-        p.restitution, p.u1_min, p.u1_max, p.u2_min, p.u2_max,
-    )  # fmt: skip
+    """Pack a validated record into the kernel's flat float tuple, by field name (:func:`pack_by_name`)."""
+    derived = {
+        "psi_lo": math.radians(p.psi_min_deg), "psi_hi": math.radians(p.psi_max_deg),
+        "phi_lo": math.radians(p.phi_min_deg), "phi_hi": math.radians(p.phi_max_deg),
+    }  # fmt: skip
+    return pack_by_name(KernelParams, p, derived)  # type: ignore[no-any-return]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -192,36 +193,14 @@ def rhs_into(t, x, u, p, dtq, out):
     out[ZR] = (tau1 - x[ZR]) / p.Tp
 
 
+if (PSI, DPSI, PHI, DPHI) != (0, 1, 2, 3):  # pragma: no cover - the layout two_axis_stops relies on
+    raise RuntimeError("state layout: PSI, DPSI, PHI, DPHI must be the first four columns")
+
+
 @njit(inline="always")
 def apply_stops(x, p):
-    """Project the state onto the mechanical stops (a hard break after each integration substep).
-
-    A body past a stop is put back on it and its velocity into the stop is reversed and scaled by the
-    coefficient of restitution (0 = inelastic). Returns 1 if a stop was hit, else 0.
-    """
-    hit = 0
-    e = p.restitution
-    if x[PSI] < p.psi_lo:
-        x[PSI] = p.psi_lo
-        if x[DPSI] < 0.0:
-            x[DPSI] = -e * x[DPSI]
-        hit = 1
-    elif x[PSI] > p.psi_hi:
-        x[PSI] = p.psi_hi
-        if x[DPSI] > 0.0:
-            x[DPSI] = -e * x[DPSI]
-        hit = 1
-    if x[PHI] < p.phi_lo:
-        x[PHI] = p.phi_lo
-        if x[DPHI] < 0.0:
-            x[DPHI] = -e * x[DPHI]
-        hit = 1
-    elif x[PHI] > p.phi_hi:
-        x[PHI] = p.phi_hi
-        if x[DPHI] > 0.0:
-            x[DPHI] = -e * x[DPHI]
-        hit = 1
-    return hit
+    """Project the state onto the mechanical stops (:func:`ricsmc.plants._stops.two_axis_stops`); 1 if hit."""
+    return two_axis_stops(x, p)
 
 
 @njit(inline="always")

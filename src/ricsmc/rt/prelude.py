@@ -65,15 +65,8 @@ class References:
 
     def row(self, k: int) -> int:
         while not self.k0 <= k < self.k0 + self.m:
-            sc, run = self.run.scenario, self.run
             k0, m = self.next, self.chunk
-            t = np.arange(k0, k0 + m) * sc.Ts
-            R = np.zeros((m, 3, 3))
-            R[:, 0, :] = run.refs[0].chunk(t)
-            R[:, 1, :] = run.refs[1].chunk(t)
-            if sc.profile.has_ballast:
-                R[:, 2, 0] = sc.ballast.command(t)
-            self.R, self.k0, self.m, self.next = R, k0, m, k0 + m
+            self.R, self.k0, self.m, self.next = self.run.references(k0, m), k0, m, k0 + m  # the simulator's rows
         return k - self.k0
 
 

@@ -39,12 +39,14 @@ CACHE = False
 # isort: on
 
 # status codes written to info[0]; info = (code, period k, index, value)
-OK = 0
-NONFINITE_STATE = 1
-DIVERGED_STATE = 2
-NONFINITE_CMD = 3
-NONFINITE_LAW = 4
-DIVERGED_LAW = 5
+(
+    OK,
+    NONFINITE_STATE,
+    DIVERGED_STATE,
+    NONFINITE_CMD,
+    NONFINITE_LAW,
+    DIVERGED_LAW,
+) = range(6)
 MAX_LAW_STATE = 1e9  # |law state| beyond this is a blow-up in any of the laws' units
 ORDER = 4  # declared convergence order of the integrator (verified by tests/test_integrator.py)
 

@@ -152,12 +152,7 @@ def simulate_many(
     name = controller or sc.controller
     sc.controller_config(name)  # unknown names raise here, listing the available ones
     seed_list = resolve_seeds(seeds, sc.seed)
-    if client is not None and workers is not None:
-        raise ConfigError("workers and client are exclusive: the Dask cluster's workers run the chunks")
-    if client is not None and not isinstance(client, str) and not hasattr(client, "submit"):
-        raise ConfigError(f"client must be a dask.distributed.Client or a scheduler address 'tcp://HOST:PORT', "
-                          f"got {type(client).__name__}")  # fmt: skip
-    n_workers = W.local_cores() if workers is None else _positive("workers", workers, MAX_WORKERS)
+    n_workers = _check_backend(client, workers)
     if keep_logs and log_dir is None:
         raise ConfigError("keep_logs=True needs log_dir, the folder for the runs' Parquet logs")
     every = sc.log_every if log_dir is not None else sc.n_periods
@@ -175,29 +170,44 @@ def simulate_many(
         if progress is not None:
             progress(len(records), total)
 
+    backend = _dispatch(spec, seed_list, client, n_workers, chunk_size, collect)
+    cols = build_columns(records, spec.params, W.window_names(spec))
+    if rows is not None:
+        cols["design_row"] = np.repeat(rows, 2)
+    return EnsembleResult(sc, name, cols, time.perf_counter() - t0, backend, design or "")
+
+
+def _check_backend(client: Any, workers: int | None) -> int:
+    """The local worker count (checked); the client is checked to be a Client or an address."""
+    if client is not None and workers is not None:
+        raise ConfigError("workers and client are exclusive: the Dask cluster's workers run the chunks")
+    if client is not None and not isinstance(client, str) and not hasattr(client, "submit"):
+        raise ConfigError(f"client must be a dask.distributed.Client or a scheduler address 'tcp://HOST:PORT', "
+                          f"got {type(client).__name__}")  # fmt: skip
+    return W.local_cores() if workers is None else _positive("workers", workers, MAX_WORKERS)
+
+
+def _dispatch(spec: W.Spec, seed_list: np.ndarray, client: Any, n_workers: int, chunk_size: int | None,
+              collect: Callable[[list[W.RunRecord]], None]) -> str:  # fmt: skip
+    """Run the chunks on the Dask cluster, a local pool or this process; the backend's description."""
+    total = len(seed_list)
     if client is not None:
         dc, owned = W.dask_client(client)
         try:
             slots = W.dask_threads(dc)
             size = _chunk_size(chunk_size, total, slots)
-            backend = f"dask ({dc.scheduler.address}, {slots} threads)"
             W.run_dask(spec, _chunks(seed_list, size), dc, collect)
+            return f"dask ({dc.scheduler.address}, {slots} threads)"
         finally:
             if owned:
                 dc.close()
-    else:
-        n_workers = min(n_workers, total)
-        size = _chunk_size(chunk_size, total, n_workers)
-        if n_workers == 1:
-            backend = "in-process"
-            W.run_inprocess(spec, _chunks(seed_list, size), collect)
-        else:
-            backend = f"processes ({n_workers})"
-            W.run_pool(spec, _chunks(seed_list, size), n_workers, collect)
-    cols = build_columns(records, spec.params, W.window_names(spec))
-    if rows is not None:
-        cols["design_row"] = np.repeat(rows, 2)
-    return EnsembleResult(sc, name, cols, time.perf_counter() - t0, backend, design or "")
+    n_workers = min(n_workers, total)
+    size = _chunk_size(chunk_size, total, n_workers)
+    if n_workers == 1:
+        W.run_inprocess(spec, _chunks(seed_list, size), collect)
+        return "in-process"
+    W.run_pool(spec, _chunks(seed_list, size), n_workers, collect)
+    return f"processes ({n_workers})"
 
 
 def _design(sc: Scenario, design: str | None, parameters: Sequence[str] | None, draws: int | None,

@@ -151,8 +151,10 @@ class Run:
     noise: NoiseStream = field(repr=False)
     plan: MetricPlan = field(repr=False)
 
-    def inputs(self, k0: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """References (m, 3, 3), stage torques (3 m n_sub, 2) and noise (m, 2) of periods k0 .. k0+m-1."""
+    def references(self, k0: int, m: int) -> np.ndarray:
+        """Reference rows (m, 3, 3) of periods k0 .. k0+m-1: psi and phi (q, dq, ddq), the u3 command in
+        ``[:, 2, 0]``. The streams carry their prefilter state, so chunks must come in order; the simulator and
+        the real-time loop both take their references from here."""
         sc = self.scenario
         t = np.arange(k0, k0 + m) * sc.Ts
         R = np.zeros((m, 3, 3))
@@ -160,8 +162,13 @@ class Run:
         R[:, 1, :] = self.refs[1].chunk(t)
         if sc.profile.has_ballast:
             R[:, 2, 0] = sc.ballast.command(t)
+        return R
+
+    def inputs(self, k0: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """References (m, 3, 3), stage torques (3 m n_sub, 2) and noise (m, 2) of periods k0 .. k0+m-1."""
+        sc = self.scenario
         DT = self.disturbances.stage_table(k0, m, sc.Ts, sc.substeps, self.kmod)
-        return R, DT, self.noise.chunk(m)
+        return self.references(k0, m), DT, self.noise.chunk(m)
 
 
 def prepare(sc: Scenario, controller: str | Controller | None = None, seed: int | None = None,
@@ -218,10 +225,12 @@ def prepare(sc: Scenario, controller: str | Controller | None = None, seed: int 
     )
 
 
-def _python_chunk(run: Run, k0: int, m: int, x: np.ndarray, S: np.ndarray, ast: np.ndarray, fb: np.ndarray,
-                  R: np.ndarray, DT: np.ndarray, NOISE: np.ndarray, LX: np.ndarray, LY: np.ndarray, LU: np.ndarray,
-                  LD: np.ndarray, LSTOP: np.ndarray, M: tuple[np.ndarray, ...], info: np.ndarray) -> int:  # fmt: skip
-    """The period of :func:`ricsmc.sim._kernels.run_chunk`, with the law's step called from Python."""
+def _python_chunk(lp: _Loop, m: int, inputs: tuple[np.ndarray, np.ndarray, np.ndarray], r0: int) -> int:
+    """The period of :func:`ricsmc.sim._kernels.run_chunk`, with the law's step called from Python: ``m``
+    periods from ``lp.done`` with ``inputs`` = (R, DT, NOISE), logged from row ``r0``; the periods completed."""
+    run, k0, x, S, ast, fb, M, info = lp.run, lp.done, lp.x, lp.S, lp.ast, lp.fb, lp.M, lp.info
+    R, DT, NOISE = inputs
+    _LR, LY, LX, LU, LD, LSTOP = (b[r0:] for b in lp.bufs)
     km, sc, law = run.kmod, run.scenario, run.ctrl.law
     P = run.ctrl.design.params
     y, cmd, u = np.zeros(2), np.zeros(3), np.zeros(3)
@@ -307,84 +316,107 @@ def execute(run: Run, chunk_periods: int | None = None, on_chunk: Callable[[int,
     the run with status ``interrupted`` (the partial result is returned, not raised). The status of a
     finished run is then judged (:func:`ricsmc.status.judge`).
     """
-    sc, prof, ctrl = run.scenario, run.scenario.profile, run.ctrl
-    every = run.log_every
-    n = run.n
-    if chunk_periods is None:  # ~10 s simulated, at most ~2e6 RK4 steps (well under a second of wall time)
-        chunk_periods = max(1, min(int(round(10.0 / sc.Ts)), 2_000_000 // sc.substeps))
-    chunk = max(every, (int(chunk_periods) + every - 1) // every * every)
-    rows = (n + every - 1) // every
-    nx = prof.nx
-    LX = np.zeros((rows + 1, nx))  # +1: room for the state that tripped a check
-    LY = np.zeros((rows + 1, 2))
-    LU = np.zeros((rows + 1, 3))
-    LD = np.zeros((rows + 1, 2, ND))
-    LR = np.zeros((rows + 1, 3, 3))
-    LSTOP = np.zeros(rows + 1, dtype=np.int64)
-    x = run.x0.copy()
-    S = np.array(ctrl.design.state0, dtype=np.float64, copy=True)
-    ast, fb = run.ast0.copy(), run.fb0.copy()
-    info = np.zeros(4)
-    M = run.plan.arrays()
-    done = 0
-    status = "ok"
-    message = ""
-    t_fail = math.nan
-    bufs = (LR, LY, LX, LU, LD, LSTOP)
+    lp = _Loop.start(run, chunk_periods)
     wall0 = time.perf_counter()
     try:
         if on_rows is not None:
-            on_rows(_rows(run, 0, 0, bufs))
-        while done < n:
-            m = min(chunk, n - done)
-            R, DT, NOISE = run.inputs(done, m)
-            r0, r1 = done // every, (done + m + every - 1) // every
-            LR[r0:r1] = R[::every]
-            if ctrl.law.compiled:
-                ran = run.kmod.run_chunk(done, m, sc.Ts, sc.substeps, x, run.kp, run.xmax, ctrl.design.params, S,
-                                         run.ap, ast, fb, R, DT, NOISE, run.res, every, LX[r0:r1], LY[r0:r1],
-                                         LU[r0:r1], LD[r0:r1], LSTOP[r0:r1], M, info)  # fmt: skip
-            else:
-                ran = _python_chunk(run, done, m, x, S, ast, fb, R, DT, NOISE, LX[r0:r1], LY[r0:r1], LU[r0:r1],
-                                    LD[r0:r1], LSTOP[r0:r1], M, info)  # fmt: skip
-            done += int(ran)
-            if info[0] != 0:
-                status = "diverged"
-                message, t_fail = _describe_failure(run, info)
+            on_rows(_rows(run, 0, 0, lp.bufs))
+        while lp.done < run.n:
+            r0 = lp.advance()
+            if lp.info[0] != 0:
+                lp.status = "diverged"
+                lp.message, lp.t_fail = _describe_failure(run, lp.info)
                 break
             if on_rows is not None:
-                on_rows(_rows(run, r0, (done + every - 1) // every, bufs))
+                on_rows(_rows(run, r0, (lp.done + lp.every - 1) // lp.every, lp.bufs))
             if on_chunk is not None:
-                on_chunk(done, n)
+                on_chunk(lp.done, run.n)
     except KeyboardInterrupt:
-        status = "interrupted"
-        message = f"interrupted by the user at t = {done * sc.Ts:.4f} s of {sc.duration:g} s"
-    wall = time.perf_counter() - wall0
-    nrows = (done + every - 1) // every
-    t = np.arange(nrows) * (every * sc.Ts)
-    events: list[tuple[float, str]] = []
-    if status == "diverged":  # keep the state that tripped the check as a last row
-        LX[nrows] = x
-        LY[nrows] = LU[nrows] = np.nan
-        LD[nrows] = np.nan
-        LR[nrows] = np.nan
-        t = np.append(t, t_fail)
-        nrows += 1
-    result = _rows(run, 0, nrows, bufs, t)
-    if prof.has_ballast and 0 <= sc.ballast.move_time < sc.duration:
-        events.append((sc.ballast.move_time, f"ballast command {sc.ballast.initial:g} -> {sc.ballast.target:g} MU"))
-    contact = np.flatnonzero(np.diff(np.concatenate([[0], LSTOP[:nrows]])) > 0)
-    for k in contact[:50]:
-        events.append((float(t[k]), "mechanical stop contact"))
-    result.status, result.message, result.events, result.wall_time = status, message, events, wall
-    result.metrics = run.plan.finalize(M, sc.name, ctrl.name, status)
-    result.window_metrics = run.plan.finalize_windows(M, sc.name, ctrl.name)
-    result.step_metrics = run.plan.finalize_steps(M, sc.name, ctrl.name)
-    result.law_state = S.copy()
-    judge(result, ctrl.law, S)
-    if result.message:
-        result.events.append((float(t[-1]) if t.size else 0.0, result.message))
-    return result
+        lp.status = "interrupted"
+        lp.message = f"interrupted by the user at t = {lp.done * run.scenario.Ts:.4f} s of {run.scenario.duration:g} s"
+    return lp.finish(time.perf_counter() - wall0)
+
+
+@dataclass
+class _Loop:
+    """The state of one :func:`execute`: the log buffers (LR, LY, LX, LU, LD, LSTOP, one spare row for the state
+    that tripped a check), the plant, law and actuator states, the metrics accumulators, and how far it got."""
+
+    run: Run
+    every: int
+    chunk: int
+    bufs: tuple[np.ndarray, ...]
+    x: np.ndarray
+    S: np.ndarray
+    ast: np.ndarray
+    fb: np.ndarray
+    info: np.ndarray
+    M: Any
+    done: int = 0
+    status: str = "ok"
+    message: str = ""
+    t_fail: float = math.nan
+
+    @classmethod
+    def start(cls, run: Run, chunk_periods: int | None) -> _Loop:
+        sc, every = run.scenario, run.log_every
+        if chunk_periods is None:  # ~10 s simulated, at most ~2e6 RK4 steps (well under a second of wall time)
+            chunk_periods = max(1, min(int(round(10.0 / sc.Ts)), 2_000_000 // sc.substeps))
+        chunk = max(every, (int(chunk_periods) + every - 1) // every * every)
+        rows = (run.n + every - 1) // every + 1  # +1: room for the state that tripped a check
+        bufs = (np.zeros((rows, 3, 3)), np.zeros((rows, 2)), np.zeros((rows, sc.profile.nx)), np.zeros((rows, 3)),
+                np.zeros((rows, 2, ND)), np.zeros(rows, dtype=np.int64))  # fmt: skip
+        S = np.array(run.ctrl.design.state0, dtype=np.float64, copy=True)
+        return cls(run, every, chunk, bufs, run.x0.copy(), S, run.ast0.copy(), run.fb0.copy(), np.zeros(4),
+                   run.plan.arrays())  # fmt: skip
+
+    def advance(self) -> int:
+        """Run the next chunk (compiled, or the Python loop of a Python law); the chunk's first log row."""
+        run, every, sc, ctrl = self.run, self.every, self.run.scenario, self.run.ctrl
+        LR, LY, LX, LU, LD, LSTOP = self.bufs
+        m = min(self.chunk, run.n - self.done)
+        R, DT, NOISE = run.inputs(self.done, m)
+        r0, r1 = self.done // every, (self.done + m + every - 1) // every
+        LR[r0:r1] = R[::every]
+        if ctrl.law.compiled:
+            ran = run.kmod.run_chunk(self.done, m, sc.Ts, sc.substeps, self.x, run.kp, run.xmax, ctrl.design.params,
+                                     self.S, run.ap, self.ast, self.fb, R, DT, NOISE, run.res, every, LX[r0:r1],
+                                     LY[r0:r1], LU[r0:r1], LD[r0:r1], LSTOP[r0:r1], self.M, self.info)  # fmt: skip
+        else:
+            ran = _python_chunk(self, m, (R, DT, NOISE), r0)
+        self.done += int(ran)
+        return r0
+
+    def finish(self, wall: float) -> SimResult:
+        """The result of the rows run: events, metrics, the law's final state and the judged status."""
+        run, sc, ctrl = self.run, self.run.scenario, self.run.ctrl
+        LR, LY, LX, LU, LD, LSTOP = self.bufs
+        nrows = (self.done + self.every - 1) // self.every
+        t = np.arange(nrows) * (self.every * sc.Ts)
+        events: list[tuple[float, str]] = []
+        if self.status == "diverged":  # keep the state that tripped the check as a last row
+            LX[nrows] = self.x
+            LY[nrows] = LU[nrows] = np.nan
+            LD[nrows] = np.nan
+            LR[nrows] = np.nan
+            t = np.append(t, self.t_fail)
+            nrows += 1
+        result = _rows(run, 0, nrows, self.bufs, t)
+        if sc.profile.has_ballast and 0 <= sc.ballast.move_time < sc.duration:
+            events.append((sc.ballast.move_time,
+                           f"ballast command {sc.ballast.initial:g} -> {sc.ballast.target:g} MU"))  # fmt: skip
+        contact = np.flatnonzero(np.diff(np.concatenate([[0], LSTOP[:nrows]])) > 0)
+        for k in contact[:50]:
+            events.append((float(t[k]), "mechanical stop contact"))
+        result.status, result.message, result.events, result.wall_time = self.status, self.message, events, wall
+        result.metrics = run.plan.finalize(self.M, sc.name, ctrl.name, self.status)
+        result.window_metrics = run.plan.finalize_windows(self.M, sc.name, ctrl.name)
+        result.step_metrics = run.plan.finalize_steps(self.M, sc.name, ctrl.name)
+        result.law_state = self.S.copy()
+        judge(result, ctrl.law, self.S)
+        if result.message:
+            result.events.append((float(t[-1]) if t.size else 0.0, result.message))
+        return result
 
 
 def simulate(sc: Scenario, controller: str | Controller | None = None, seed: int | None = None,

@@ -401,6 +401,22 @@ def boundary_layer_cover(eta1: float, eta2: float, phi: float, k: float = 0.0) -
 # --------------------------------------------------------------------------------------------------
 # small-signal loop analysis
 # --------------------------------------------------------------------------------------------------
+def _law50_feedback(a: float, Lam: float, l1: float, wf: float | None, zf: float) -> ct.TransferFunction:
+    """C(s) = a [(2 Lambda + lambda1) s F(s) + (Lambda^2 + 2 Lambda lambda1) + lambda1 Lambda^2 / s], the feedback
+    part of (50) with the derivative through the velocity filter F (1 without ``wf``)."""
+    s = ct.tf("s")
+    if wf is None:
+        F = ct.tf([1.0], [1.0])
+    else:
+        w = _positive("wf", wf)
+        z = _positive("zf", zf)
+        F = ct.tf([w * w], [1.0, 2.0 * z * w, w * w])
+    kd = 2.0 * Lam + l1
+    kp = Lam * Lam + 2.0 * Lam * l1
+    ki = l1 * Lam * Lam
+    return ct.minreal(a * (kd * s * F + kp + ki / s), verbose=False)
+
+
 def loop_margins(
     a: float,
     B: float,
@@ -462,19 +478,7 @@ def loop_margins(
     Lam = _positive("Lambda", Lambda)
     l1 = _positive("lambda1", lambda1)
 
-    s = ct.tf("s")
-    if wf is None:
-        F = ct.tf([1.0], [1.0])
-    else:
-        w = _positive("wf", wf)
-        z = _positive("zf", zf)
-        F = ct.tf([w * w], [1.0, 2.0 * z * w, w * w])
-    kd = 2.0 * Lam + l1
-    kp = Lam * Lam + 2.0 * Lam * l1
-    ki = l1 * Lam * Lam
-    C = a * (kd * s * F + kp + ki / s)
-    C = ct.minreal(C, verbose=False)
-
+    C = _law50_feedback(a, Lam, l1, wf, zf)
     A = ct.tf([1.0], [T * T, 2.0 * T, 1.0]) if T > 0.0 else ct.tf([1.0], [1.0])
     if lead is not None:
         A = lead * A
