@@ -46,6 +46,20 @@ def test_comparison_is_deterministic_for_the_same_seeds(tmp_path):
     assert float(ta[0][TIME_COLUMN]) > 0.0
 
 
+def test_compare_html_escapes_a_scenario_name_with_markup(tmp_path):
+    """Oracle: HTML escaping (the template autoescapes every value). A scenario named
+    ``<script>alert('x')</script>`` is text in compare.html (title, heading): no ``<script`` tag on the page,
+    and its text, unescaped, holds the name."""
+    import html
+
+    name = "<script>alert('x')</script>"
+    sc = load_scenario("paper-sim", {**SHORT, "name": name})
+    compare(sc, ["pid"], seeds=1, out_dir=tmp_path, workers=1, figures=False)
+    page = (tmp_path / HTML_FILE).read_text()
+    assert "<script" not in page.lower() and "&lt;script&gt;" in page
+    assert f"<h1>Controller comparison on {name}</h1>" in html.unescape(page)
+
+
 def test_overlays_and_html_name_every_controller(tmp_path):
     """Oracle: the output contract. With figures, five overlay PNGs are written and compare.html shows each of
     them and a ranking line for every controller."""

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from markupsafe import escape
 from typer.testing import CliRunner
 
 from ricsmc.cli import app
@@ -92,9 +93,12 @@ def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
     def boom(*_args: object, **_kw: object) -> None:
         raise AssertionError("the report phase must not simulate")
 
+    # the package's lazy names first: patched after the simulator, they would record (and restore) ``boom``
+    for mod, name in ((ricsmc, "simulate"), (ricsmc, "simulate_many")):
+        monkeypatch.setattr(mod, name, boom)
     for name in ("execute", "simulate", "prepare"):
         monkeypatch.setattr(simulator, name, boom)
-    for mod, name in ((ricsmc, "simulate"), (ricsmc, "simulate_many"), (ricsmc.studies.paper, "simulate"),
+    for mod, name in ((ricsmc.studies.paper, "simulate"),
                       (ricsmc.studies.paper, "simulate_many"), (ricsmc.sim.ensemble, "simulate_many"),
                       (loop, "loop_analysis"), (paper_map, "paper_map"), (paper_map, "run_point")):  # fmt: skip
         monkeypatch.setattr(mod, name, boom)
@@ -245,9 +249,28 @@ def test_report_of_a_plain_folder_groups_by_scenario_and_marks_a_diverged_run(tm
     ]
     html = (rep / "report.html").read_text()
     assert '<td class="text no">diverged</td>' in html
-    assert bad.message.replace("'", "&#x27;") in html
+    assert str(escape(bad.message)) in html  # escaped as the templates escape (markupsafe)
     assert "No claims evaluated." in html and "claims reproduce" not in html
     assert not (rep / "claims.csv").exists()
+
+
+def test_a_scenario_name_with_markup_comes_out_escaped(tmp_path) -> None:
+    """Oracle: HTML escaping (the page's templates autoescape every value). A scenario named
+    ``<script>alert('x')</script>`` is text wherever the report names it (runs, metrics, figure headings, raw
+    configuration): the page holds no ``<script`` tag at all, and its text, unescaped, gives the name back."""
+    import html as stdlib_html
+
+    from ricsmc import load_scenario, simulate
+    from ricsmc.io.logs import write_log
+    from ricsmc.report.build import build_report
+
+    name = "<script>alert('x')</script>"
+    r = simulate(load_scenario("nominal", {"duration": 0.2, "name": name}), "ric-ismc", log_every=10)
+    write_log(r, tmp_path / "logs" / "evil.parquet")
+    page = build_report(tmp_path / "logs", tmp_path / "rep").report.read_text(encoding="utf-8")
+    assert "<script" not in page.lower()
+    assert page.count("&lt;script&gt;alert(") >= 4  # runs, metrics, five figure headings, raw configuration
+    assert stdlib_html.unescape(page).count(name) == page.count("&lt;script&gt;alert(")
 
 
 @pytest.fixture(scope="module")

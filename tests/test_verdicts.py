@@ -86,6 +86,25 @@ def test_wilson_interval():
     assert p == 0.9 and lo == pytest.approx(0.5958, abs=1e-3) and hi == pytest.approx(0.9821, abs=1e-3)
 
 
+@pytest.mark.parametrize("n", [1, 2, 7, 10, 32, 40, 129])
+def test_wilson_interval_is_the_closed_form_at_every_count(n):
+    """Oracle: the closed-form Wilson score interval at 95 % (Wilson 1927), written out here: z = 1.959963984540054
+    (the 0.975 quantile of the normal), centre (p + z^2/2n) / (1 + z^2/n), half-width
+    z sqrt(p (1 - p)/n + z^2/4n^2) / (1 + z^2/n), clipped to [0, 1]; for every k of 0..n to 1e-12, and the
+    fraction exactly k/n. No flags give NaN."""
+    z = 1.959963984540054
+    for k in range(n + 1):
+        p, lo, hi = fraction_true([True] * k + [False] * (n - k))
+        q = k / n
+        den = 1 + z * z / n
+        centre = (q + z * z / (2 * n)) / den
+        half = z * math.sqrt(q * (1 - q) / n + z * z / (4 * n * n)) / den
+        assert p == q
+        assert lo == pytest.approx(max(0.0, centre - half), abs=1e-12), (k, n)
+        assert hi == pytest.approx(min(1.0, centre + half), abs=1e-12), (k, n)
+    assert all(math.isnan(v) for v in fraction_true([]))
+
+
 def test_worst_mode_counts_a_failed_run_as_plus_infinity():
     """Oracle: the documented rule of nonfinite="worst" on single pairs (a failure is +inf, two failures tie) and
     on a set where every finite pair favours A but most of A's runs failed (median +inf: no)."""

@@ -8,7 +8,7 @@ uncertainty, exactly as ``ricsmc compare`` runs them. Written next to the study'
                                                       the controllers and their tables (relative paths)
     logs/baselines/{scenario}__{controller}.parquet   one ensemble table per controller (EnsembleResult)
 
-Report phase (:func:`read_baselines`, :func:`baselines_blocks`, called by
+Report phase (:func:`read_baselines`, :func:`baselines_view`, called by
 :func:`ricsmc.report.build.build_report`): the tables are read back, checked (scenario, controller, seeds),
 ranked by :func:`ricsmc.report.ranking.rank_ensembles` -- the ranking of ``ricsmc compare``, the same code --
 and written as ``baselines_{section}.csv`` (the columns of ``compare.csv``) and an HTML section. No
@@ -27,7 +27,7 @@ from typing import Any
 
 from .inputs import LogError, load_ensemble
 
-__all__ = ["read_baselines", "table_path", "baselines_blocks", "BaselineSection", "BASELINES_DIR",
+__all__ = ["read_baselines", "table_path", "baselines_view", "csv_name", "BaselineSection", "BASELINES_DIR",
            "BASELINES_FILE", "BASELINES_FORMAT"]  # fmt: skip
 
 BASELINES_DIR = "baselines"
@@ -98,29 +98,17 @@ def csv_name(section: str) -> str:
     return f"baselines_{section}.csv"
 
 
-def baselines_blocks(secs: Sequence[BaselineSection], out: Path) -> list[str]:
-    """The report's "Literature baselines" section; writes ``baselines_{section}.csv`` into ``out``."""
-    from . import html as H
-    from .ranking import ranking_blocks, write_csv
+def baselines_view(secs: Sequence[BaselineSection], out: Path) -> dict[str, Any]:
+    """What the report's "Literature baselines" section (template ``_study_baselines.html.j2``) shows; writes
+    ``baselines_{section}.csv`` into ``out``."""
+    from .ranking import ranking_view, write_csv
 
-    if not secs:
-        return []
     n = len(secs[0].seeds)
-    blocks = [
-        "<h2 id='literature-baselines'>Literature baselines</h2>"
-        "<p>Every controller made for the profile -- the paper's RIC-ISMC and DOB-SMC in every configuration, the "
-        "actuator-aware RIC-ISMC, and the baselines of the CE 150 literature: PID, DOB control, fuzzy PD+I, LQG, "
-        "optimal output LQ (PLQ) and MPC (docs/baselines.md, docs/baselines_model_based.md) -- on the section's "
-        f"sim scenario over the same {n} seeds ({secs[0].seeds[0]}..{secs[0].seeds[-1]}, random uncertainty at the "
-        "scenario's level: paired runs), ranked as <code>ricsmc compare</code> ranks them (ricsmc.studies.compare: "
-        "unfinished runs first, then the median total IAE; paired verdicts with a 5 % margin). Read from "
-        "logs/baselines/ (no simulation in the report phase).</p>"
-    ]
+    sections = []
     for s in secs:
         name = csv_name(s.section)
         write_csv(out / name, s.rows)
-        blocks.append(f"<h3>{H.esc(s.title or s.section)}: {H.esc(s.scenario)}</h3>"
-                      f"<p class='note'>{len(s.ranked)} controllers, {n} seeds each, {s.wall_time:.0f} s of run "
-                      f"phase; the table: {H.esc(name)}.</p>")  # fmt: skip
-        blocks += ranking_blocks(s.ranking, s.rows, n, level=4)
-    return blocks
+        sections.append({"title": s.title or s.section, "scenario": s.scenario, "n_controllers": len(s.ranked),
+                         "wall": f"{s.wall_time:.0f}", "csv": name,
+                         "ranking": ranking_view(s.ranking, s.rows, n, level=4)})  # fmt: skip
+    return {"n": n, "first": secs[0].seeds[0], "last": secs[0].seeds[-1], "sections": sections}

@@ -11,7 +11,6 @@ seeds needed, or a pair with an unfinished run). The runner is :mod:`ricsmc.stud
 from __future__ import annotations
 
 import csv
-import html
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -26,7 +25,7 @@ from .verdicts import Comparison, compare_paired, median_interval
 if TYPE_CHECKING:
     from ..scenario import Scenario
 
-__all__ = ["rank_ensembles", "ranking_blocks", "write_csv", "TIME_COLUMN", "METRICS", "MARGIN_REL"]
+__all__ = ["rank_ensembles", "ranking_blocks", "ranking_view", "write_csv", "TIME_COLUMN", "METRICS", "MARGIN_REL"]
 
 
 TIME_COLUMN = "loop_us_per_period"
@@ -102,14 +101,16 @@ def _ranking(ranked: list[str], scores: dict[str, np.ndarray], ens: dict[str, En
     return out
 
 
-def _cell(v: Any, lo: Any = None, hi: Any = None, scale: float = 1.0) -> str:
+def _cell(v: Any, lo: Any = None, hi: Any = None, scale: float = 1.0) -> tuple[str, str | None]:
+    """(value, its interval or None) as text for the templates."""
+
     def f(x: Any) -> str:
         x = float(x) * scale
         return "–" if math.isnan(x) else ("∞" if math.isinf(x) else f"{x:.4g}")
 
     if lo is None:
-        return f(v)
-    return f"{f(v)}<br><small>[{f(lo)}, {f(hi)}]</small>"
+        return f(v), None
+    return f(v), f"[{f(lo)}, {f(hi)}]"
 
 
 def _verdict_text(c: Comparison | None, a: str, b: str) -> str:
@@ -154,41 +155,39 @@ def _summary(ranking: list[dict[str, Any]], n_seeds: int) -> list[str]:
     return lines
 
 
-def ranking_blocks(ranking: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]], n_seeds: int,
-                   level: int = 2) -> list[str]:  # fmt: skip
-    """HTML of a ranking (:func:`rank_ensembles`): the ranking in words, the verdict table and the metrics table
-    with intervals; headings at ``level`` (the comparison page and the paper report's literature section)."""
-    h = f"h{level}"
-    p = [f"<{h}>Ranking</{h}><ol>" + "".join(f"<li>{html.escape(s)}</li>" for s in _summary(list(ranking), n_seeds))
-         + "</ol>"]  # fmt: skip
-    p.append("<table><tr><th>rank</th><th>controller</th><th>median total IAE [rad·s]</th><th>runs not finished"
-             "</th><th>vs #1 (is #1 lower?)</th><th>vs next (is it lower than the next?)</th></tr>")  # fmt: skip
+def ranking_view(ranking: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]], n_seeds: int,
+                 level: int = 2) -> dict[str, Any]:  # fmt: skip
+    """What the template macro ``ranking`` (``_ranking.html.j2``) draws of a ranking (:func:`rank_ensembles`):
+    the ranking in words, the verdict table and the metrics table with intervals; headings at ``level``."""
     first = ranking[0]["controller"]
+    items = []
     for item in ranking:
         nxt = ranking[item["rank"]]["controller"] if item["rank"] < len(ranking) else ""
-        p.append(f'<tr><td>{item["rank"]}</td><td class="text">{html.escape(item["controller"])}</td>'
-                 f'<td>{_cell(item["score"], item["score_lo"], item["score_hi"])}</td>'
-                 f'<td>{item["n_unfinished"]} of {item["n_runs"]}</td>'
-                 f'<td class="text">{html.escape(_verdict_text(item["vs_first"], first, item["controller"]))}</td>'
-                 f'<td class="text">{html.escape(_verdict_text(item["vs_next"], item["controller"], nxt))}</td>'
-                 "</tr>")  # fmt: skip
-    p.append("</table>")
-    p.append(f"<{h}>Metrics</{h}><p>Medians over the finished runs, with their 95 % percentile bootstrap intervals. "
-             "Errors in deg (the CSV keeps SI units: rad), IAE in rad·s, overshoot in %, control_tv in MU/s, "
-             f"hf_rms in MU. {TIME_COLUMN}: wall time of the compiled loop per period in µs (plant, law, "
-             "actuator and metrics; measured on this machine under its load).</p>")  # fmt: skip
+        items.append({"rank": item["rank"], "controller": item["controller"],
+                      "score": _cell(item["score"], item["score_lo"], item["score_hi"]),
+                      "unfinished": item["n_unfinished"], "runs": item["n_runs"],
+                      "vs_first": _verdict_text(item["vs_first"], first, item["controller"]),
+                      "vs_next": _verdict_text(item["vs_next"], item["controller"], nxt)})  # fmt: skip
     deg = {"rms_error", "max_abs_error", "ss_error"}
-    head = ["rank", "controller", "axis", *METRICS, TIME_COLUMN]
-    p.append("<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>")
+    table = []
     for r in rows:
-        cells = [str(r["rank"]), html.escape(r["controller"]), r["axis"]]
+        cells: list[tuple[str, str | None]] = [(str(r["rank"]), None), (str(r["controller"]), None),
+                                               (str(r["axis"]), None)]  # fmt: skip
         for m in (*METRICS, TIME_COLUMN):
             scale = 180.0 / math.pi if m in deg else 1.0
             cells.append(_cell(r[m], r[f"{m}_lo"], r[f"{m}_hi"], scale))
-        p.append("<tr>" + "".join(f'<td{" class=text" if j < 3 else ""}>{c}</td>' for j, c in enumerate(cells))
-                 + "</tr>")  # fmt: skip
-    p.append("</table>")
-    return p
+        table.append(cells)
+    return {"level": level, "summary": _summary(list(ranking), n_seeds), "ranking": items,
+            "head": ["rank", "controller", "axis", *METRICS, TIME_COLUMN], "rows": table,
+            "time_column": TIME_COLUMN}  # fmt: skip
+
+
+def ranking_blocks(ranking: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]], n_seeds: int,
+                   level: int = 2) -> list[str]:  # fmt: skip
+    """HTML of a ranking (:func:`ranking_view` drawn by the template ``ranking.html.j2``), as one block."""
+    from .html import render
+
+    return [render("ranking.html.j2", v=ranking_view(ranking, rows, n_seeds, level))]
 
 
 def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:

@@ -15,13 +15,12 @@ issue 14's targets on the CE 150) and names, per target, the failing rows and th
 from __future__ import annotations
 
 import csv
-import html
 import io
 import math
 import shlex
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,9 +28,12 @@ from .._config import ConfigError
 from ..plants import get_profile, profile_names
 from ..sim.ensemble_result import METRIC_UNITS, EnsembleResult
 
+if TYPE_CHECKING:
+    from .html import Table
+
 __all__ = ["RobustTargets", "Target", "TargetResult", "VertexMap", "targets_for", "vertex_table", "vertex_map",
            "map_rows", "csv_text", "render_markdown", "render_html", "row_label", "reproduce_args", "summary_rows",
-           "RULE", "TABLE_METRICS", "grid_html", "design_line"]  # fmt: skip
+           "RULE", "TABLE_METRICS", "grid_table", "design_line"]  # fmt: skip
 
 AXES = ("psi", "phi")
 #: (metric, per axis) of the vertex table, in column order; stop_time is one value per run (the same on both axes)
@@ -373,10 +375,6 @@ def _value(v: float) -> str:
 
 def design_line(vmap: VertexMap) -> str:
     """One sentence on the design: its rows, the box, the noise seeds, the label and how many rows pass."""
-    return _design_line(vmap)
-
-
-def _design_line(vmap: VertexMap) -> str:
     what = {"vertices": f"all {vmap.n_rows} vertices", "lhs": f"{vmap.n_rows} Latin-hypercube draws",
             "random": f"{vmap.n_rows} uniform draws"}.get(vmap.design, f"{vmap.n_rows} rows")  # fmt: skip
     return (f"Design {vmap.design}: {what} of the box ±{100 * vmap.level:g} % over {', '.join(vmap.params)} (the "
@@ -417,7 +415,7 @@ def _md(text: str) -> str:
 def render_markdown(vmap: VertexMap) -> str:
     """The map as Markdown: the design, the rule, per target the failing count and the worst row, then a row
     per design row and a column per target, the worst status, and how to rerun each failing worst row."""
-    md = [f"# Vertex map: {vmap.scenario} / {vmap.controller}", "", _design_line(vmap), "", _md(RULE), ""]
+    md = [f"# Vertex map: {vmap.scenario} / {vmap.controller}", "", design_line(vmap), "", _md(RULE), ""]
     md += [f"| target | failing rows | worst row | {vmap.label_head} | value |", "|---|---|---|---|---|"]
     md += ["| " + " | ".join(_md(c) for c in cells) + " |" for cells in summary_rows(vmap)]
     md += ["", f"| row | {vmap.label_head} | " + " | ".join(_md(tr.target.title) for tr in vmap.results)
@@ -435,37 +433,38 @@ def render_markdown(vmap: VertexMap) -> str:
     return "\n".join(md) + "\n"
 
 
-def grid_html(vmap: VertexMap, rows: Sequence[int] | None = None) -> str:
-    """The map's grid as an HTML table (a row per design row, a column per target, coloured cells, the status);
-    only the design rows ``rows`` when given (e.g. the failing ones)."""
-    from .html import Cell, table
+def grid_table(vmap: VertexMap, rows: Sequence[int] | None = None) -> Table:
+    """The map's grid as a table (a row per design row, a column per target, coloured cells, the status); only
+    the design rows ``rows`` when given (e.g. the failing ones)."""
+    from .html import Cell, status_class, table
 
-    e = html.escape
     body = []
     for i in range(vmap.n_rows) if rows is None else rows:
         r = vmap.rows[i]
-        cells = [Cell(e(str(r["row"]))), Cell(f"<code>{e(str(r['label']))}</code>", "text")]
-        cells += [Cell(e(text), cls) for text, cls in (_cell(tr, i) for tr in vmap.results)]
+        cells = [Cell(str(r["row"])), Cell(str(r["label"]), "text", code=True)]
+        cells += [Cell(text, cls) for text, cls in (_cell(tr, i) for tr in vmap.results)]
         st = str(r["status"])
-        cells.append(Cell(e(st), "text " + ("yes" if st == "ok" else "partly" if st == "degraded" else "no")))
+        cells.append(Cell(st, status_class(st)))
         body.append(cells)
     return table(["row", vmap.label_head, *(tr.target.title for tr in vmap.results), "status"], body)
 
 
 def render_html(vmap: VertexMap) -> str:
-    """The map as a self-contained HTML page, the content of :func:`render_markdown`, the cells coloured
-    (green pass, red fail, grey not judged)."""
-    from .html import _CSS, Cell, table
+    """The map as a self-contained HTML page (template ``vertex_map.html.j2``), the content of
+    :func:`render_markdown`, the cells coloured (green pass, red fail, grey not judged)."""
+    from .html import Cell, render, table
 
-    e = html.escape
     summary = table(["target", "failing rows", "worst row", vmap.label_head, "value"],
-                    [[Cell(e(t), "text"), Cell(e(f), "text"), Cell(e(w)), Cell(f"<code>{e(lab)}</code>", "text"),
-                      Cell(e(v))] for t, f, w, lab, v in summary_rows(vmap)])  # fmt: skip
-    grid = grid_html(vmap)
-    title = f"Vertex map: {vmap.scenario} / {vmap.controller}"
-    return "\n".join([
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>{e(title)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>{e(title)}</h1>", f"<p>{e(_design_line(vmap))}</p>", f"<p class='note'>{e(RULE)}</p>",
-        "<h2>Targets</h2>", summary, "<h2>Map</h2>", grid, "</body></html>",
-    ]) + "\n"  # fmt: skip
+                    [[Cell(t, "text"), Cell(f, "text"), Cell(w), Cell(lab, "text", code=True), Cell(v)]
+                     for t, f, w, lab, v in summary_rows(vmap)])  # fmt: skip
+    return (
+        render(
+            "vertex_map.html.j2",
+            title=f"Vertex map: {vmap.scenario} / {vmap.controller}",
+            design=design_line(vmap),
+            rule=RULE,
+            summary=summary,
+            grid=grid_table(vmap),
+        )
+        + "\n"
+    )

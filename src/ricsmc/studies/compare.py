@@ -23,7 +23,6 @@ together, on the machine and load of the run. It is a measurement, not a propert
 
 from __future__ import annotations
 
-import html
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -115,20 +114,19 @@ def _figures(sc: Scenario, ranked: list[str], seed: int, out: Path) -> list[dict
 
 
 def _write_html(path: Path, sc: Scenario, out: CompareOutput, notes: list[str]) -> Path:
-    from ..report.html import _CSS
+    """compare.html from the template ``compare.html.j2`` of the report package (autoescaped)."""
+    from ..report.html import write_html
+    from ..report.ranking import ranking_view
 
-    p = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
-         f"<title>compare: {html.escape(sc.name)}</title><style>{_CSS}</style></head><body>",
-         f"<h1>Controller comparison on {html.escape(sc.name)}</h1>"]  # fmt: skip
-    p.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
-    p += ranking_blocks(out.ranking, out.rows, len(out.seeds))
-    p.append("<h2>Figures</h2>")
-    for f in out.figures:
-        p.append(f"<h3>{html.escape(f['title'])}</h3><p>{html.escape(f['caption'])}</p>"
-                 f'<img src="{html.escape(f["file"])}" alt="{html.escape(f["file"])}">')  # fmt: skip
-    p.append("</body></html>")
-    path.write_text("\n".join(p), encoding="utf-8")
-    return path
+    return write_html(
+        path,
+        "compare.html.j2",
+        title=f"compare: {sc.name}",
+        scenario=sc.name,
+        notes=notes,
+        ranking=ranking_view(out.ranking, out.rows, len(out.seeds)),
+        figures=out.figures,
+    )
 
 
 def compare(
