@@ -125,6 +125,22 @@ def make_controller(sc: Scenario, name: str, u0: np.ndarray | None = None) -> Co
     return Controller(name, law, cfg, design, sc.Ts)
 
 
+#: bytes of seed-free inputs (references, stage torques) a process keeps for the runs of one scenario; 0 turns
+#: the sharing off (benchmarks/bench_inputs.py measures both)
+INPUT_CACHE_BYTES = 256 << 20
+_INPUTS: dict[tuple[Any, ...], dict[tuple[str, int, int], np.ndarray]] = {}
+
+
+def input_key(sc: Scenario, limits: tuple[Any, ...]) -> tuple[Any, ...] | None:
+    """What a run's references and stage torques depend on (None when a reference reads a CSV file, whose
+    contents may change between runs)."""
+    if any(getattr(a, "csv_path", "") for a in (sc.reference.psi, sc.reference.phi)):
+        return None
+    ballast = sc.ballast if sc.profile.has_ballast else None
+    return (sc.profile.name, sc.reference, sc.Ts, sc.substeps, sc.n_periods, sc.initial, limits, ballast, sc.wind,
+            sc.torque_steps)  # fmt: skip
+
+
 @dataclass
 class Run:
     """Everything a closed loop needs, built from a scenario (shared by :func:`simulate`, benchmarks, the
@@ -150,11 +166,47 @@ class Run:
     refs: tuple[ReferenceStream, ReferenceStream] = field(repr=False)
     noise: NoiseStream = field(repr=False)
     plan: MetricPlan = field(repr=False)
+    #: what the seed-free inputs (references, stage torques) depend on; None: not shared between runs
+    input_key: tuple[Any, ...] | None = field(default=None, repr=False)
+    _ref_next: int = field(default=0, repr=False)  # the period the reference streams have reached
 
     def references(self, k0: int, m: int) -> np.ndarray:
         """Reference rows (m, 3, 3) of periods k0 .. k0+m-1: psi and phi (q, dq, ddq), the u3 command in
-        ``[:, 2, 0]``. The streams carry their prefilter state, so chunks must come in order; the simulator and
-        the real-time loop both take their references from here."""
+        ``[:, 2, 0]``; the simulator and the real-time loop both take their references from here.
+
+        They do not depend on the seed, so the runs of an ensemble in one process share them
+        (:data:`INPUT_CACHE_BYTES`); the streams carry their prefilter state and are caught up when a run
+        computes a chunk after reading cached ones."""
+        return self._shared("R", k0, m, self._stream_references)
+
+    def stage_torques(self, k0: int, m: int) -> np.ndarray:
+        """External torques (3 m n_sub, 2) at the RK4 stage times of periods k0 .. k0+m-1 (seed-free, shared
+        like the references)."""
+        sc = self.scenario
+        return self._shared("DT", k0, m, lambda a, b: self.disturbances.stage_table(a, b, sc.Ts, sc.substeps,
+                                                                                     self.kmod))  # fmt: skip
+
+    def _shared(self, what: str, k0: int, m: int, make: Callable[[int, int], np.ndarray]) -> np.ndarray:
+        if self.input_key is None or INPUT_CACHE_BYTES <= 0:
+            return make(k0, m)
+        store = _INPUTS.setdefault(self.input_key, {})
+        if len(_INPUTS) > 1:  # one scenario's inputs at a time: an ensemble's runs come one scenario after another
+            for key in [k for k in _INPUTS if k != self.input_key]:
+                del _INPUTS[key]
+        hit = store.get((what, k0, m))
+        if hit is not None:
+            return hit
+        out = make(k0, m)
+        if sum(a.nbytes for a in store.values()) + out.nbytes <= INPUT_CACHE_BYTES:
+            store[(what, k0, m)] = out
+        return out
+
+    def _stream_references(self, k0: int, m: int) -> np.ndarray:
+        if self._ref_next < k0:  # chunks before k0 came from the cache: advance the streams' state to k0
+            self._stream_references(self._ref_next, k0 - self._ref_next)
+        if self._ref_next != k0:
+            raise RuntimeError(f"references requested at period {k0}, the streams are at {self._ref_next}")
+        self._ref_next = k0 + m
         sc = self.scenario
         t = np.arange(k0, k0 + m) * sc.Ts
         R = np.zeros((m, 3, 3))
@@ -166,9 +218,7 @@ class Run:
 
     def inputs(self, k0: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """References (m, 3, 3), stage torques (3 m n_sub, 2) and noise (m, 2) of periods k0 .. k0+m-1."""
-        sc = self.scenario
-        DT = self.disturbances.stage_table(k0, m, sc.Ts, sc.substeps, self.kmod)
-        return self.references(k0, m), DT, self.noise.chunk(m)
+        return self.references(k0, m), self.stage_torques(k0, m), self.noise.chunk(m)
 
 
 def prepare(sc: Scenario, controller: str | Controller | None = None, seed: int | None = None,
@@ -222,6 +272,7 @@ def prepare(sc: Scenario, controller: str | Controller | None = None, seed: int 
         refs=refs,
         noise=NoiseStream(sc.sensor, seed),
         plan=MetricPlan(sc, sc.n_periods, prof.input_limits(true_p)[:2], ctrl.design.info.get("sigma_band")),
+        input_key=input_key(sc, (plo, phi, alo, ahi)),
     )
 
 
