@@ -59,10 +59,10 @@ class Mutation:
 
 MUTATIONS = (
     # --- the faults that survived the suite before the oracle tests (docs/testing.md) ----------------
-    Mutation("stop-bounce-sign", "plants/_stops.py", "if x[1] < 0.0:\n            x[1] = -e * x[1]",
-             "if x[1] < 0.0:\n            x[1] = e * x[1]", "elevation stop (both rigs): velocity kept into the stop"),
-    Mutation("stop-upper-dropped", "plants/_stops.py", "    elif x[2] > p.phi_hi:", "    elif x[2] > 1e9 * p.phi_hi:",
-             "azimuth upper stop never reached (both rigs)"),
+    Mutation("stop-bounce-sign", "plants/_stops.py", "if x[i + 1] < 0.0:\n            x[i + 1] = -e * x[i + 1]",
+             "if x[i + 1] < 0.0:\n            x[i + 1] = e * x[i + 1]", "lower stops (both rigs): velocity kept into the stop"),
+    Mutation("stop-upper-dropped", "plants/_stops.py", "    if x[i] > hi:", "    if x[i] > 1e9 * hi:",
+             "upper stops never reached (both rigs)"),
     Mutation("gyro-sign", "plants/ce150.py", "- tau_m - tau_G + tau_b", "- tau_m + tau_G + tau_b",
              "gyroscopic term of (39) with the wrong sign"),
     Mutation("aw-inverted", "laws/ric_ismc.py", "((side > 0.5 and e < 0.0) or (side < -0.5 and e > 0.0))",

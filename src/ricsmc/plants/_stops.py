@@ -7,6 +7,23 @@ __all__ = ["two_axis_stops"]
 
 
 @njit(inline="always")
+def _axis_stop(x, i, lo, hi, e):
+    """Angle ``x[i]`` back onto [lo, hi]; its rate ``x[i + 1]`` into the stop reversed and scaled by ``e``.
+    Returns 1 if the stop was hit, else 0."""
+    if x[i] < lo:
+        x[i] = lo
+        if x[i + 1] < 0.0:
+            x[i + 1] = -e * x[i + 1]
+        return 1
+    if x[i] > hi:
+        x[i] = hi
+        if x[i + 1] > 0.0:
+            x[i + 1] = -e * x[i + 1]
+        return 1
+    return 0
+
+
+@njit(inline="always")
 def two_axis_stops(x, p):
     """Project the state onto the mechanical stops (a hard break after each integration substep).
 
@@ -15,26 +32,6 @@ def two_axis_stops(x, p):
     velocity into the stop is reversed and scaled by the coefficient of restitution (0 = inelastic). Returns 1 if
     a stop was hit, else 0.
     """
-    hit = 0
-    e = p.restitution
-    if x[0] < p.psi_lo:
-        x[0] = p.psi_lo
-        if x[1] < 0.0:
-            x[1] = -e * x[1]
-        hit = 1
-    elif x[0] > p.psi_hi:
-        x[0] = p.psi_hi
-        if x[1] > 0.0:
-            x[1] = -e * x[1]
-        hit = 1
-    if x[2] < p.phi_lo:
-        x[2] = p.phi_lo
-        if x[3] < 0.0:
-            x[3] = -e * x[3]
-        hit = 1
-    elif x[2] > p.phi_hi:
-        x[2] = p.phi_hi
-        if x[3] > 0.0:
-            x[3] = -e * x[3]
-        hit = 1
-    return hit
+    hit_psi = _axis_stop(x, 0, p.psi_lo, p.psi_hi, p.restitution)
+    hit_phi = _axis_stop(x, 2, p.phi_lo, p.phi_hi, p.restitution)
+    return max(hit_psi, hit_phi)
