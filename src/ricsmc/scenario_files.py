@@ -49,8 +49,6 @@ def probe(p: Path, text: str) -> Path:
         raise ConfigError(f"scenario file {text[:120]!r} cannot be opened: {exc.strerror or exc}") from None
 
 
-
-
 def check_ref(ref: Any) -> None:
     """Raise the loader's ConfigError now when the scenario reference ``ref`` names neither a shipped scenario
     nor a readable scenario file (nothing is parsed or built)."""
