@@ -115,7 +115,7 @@ def test_a_law_registered_from_outside_runs_like_the_shipped_law_of_the_same_inp
     monkeypatch.setattr(laws, "_CACHE", dict(laws._CACHE))
     with pytest.raises(ricsmc.ConfigError, match="must be importable"):
         laws.register_law("no_such_module_here")
-    with pytest.raises(ricsmc.ConfigError, match="already registered"):
+    with pytest.raises(ricsmc.ConfigError, match="kind 'open-loop' is shipped"):
         laws.register_law("scratch_dup_law")
     with pytest.raises(ricsmc.ConfigError, match="kind 'scratch-hold', expected 'other'"):
         laws.register_law("scratch_hold_law", "other")
@@ -164,3 +164,70 @@ def test_no_module_outside_plants_names_a_profile(tmp_path: Path) -> None:
     planted = tmp_path / "planted.py"
     planted.write_text('PROFILE = "ce150"\n', encoding="utf-8")
     assert _profile_literals(planted, names) == ["planted.py:1 'ce150'"]
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda s: s.replace('LAW = Law(kind="scratch-hold"', 'LAW = Law(kind=7'), "kind must be a non-empty string"),
+        (lambda s: s.replace('LAW = Law(kind="scratch-hold"', 'LAW = Law(kind="other"'),
+         "field 'kind' defaults to 'other'"),
+        (lambda s: s.replace("@njit\ndef step", "def step"), "compiled is True but its step is not a numba function"),
+        (lambda s: s.replace('"scratch-hold"', '"pid"').replace('("scratch-hold",)', '("pid",)'),
+         "kind 'pid' is shipped"),
+        (lambda s: s + "\nraise RuntimeError('broken plug-in')\n", "RuntimeError: broken plug-in"),
+    ],
+)  # fmt: skip
+def test_register_law_refuses_a_law_that_would_break_other_runs(tmp_path, monkeypatch, edit, message) -> None:
+    """Oracle: the registry's contract. A law whose kind is not a string, disagrees with its config record,
+    claims a compiled step that is not compiled, takes over a shipped kind (whose presets every scenario
+    loads) or fails on import is refused with a ConfigError naming the problem; the registry is unchanged."""
+    from ricsmc import laws
+
+    name = f"scratch_bad_law_{sum(map(ord, message))}"  # one module name per case (imports are cached)
+    (tmp_path / f"{name}.py").write_text(edit(textwrap.dedent(SCRATCH_LAW)), encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = dict(laws._MODULES)
+    with pytest.raises(ricsmc.ConfigError, match=message):
+        laws.register_law(name)
+    assert laws._MODULES == before
+
+
+def test_bad_backend_registration_is_refused_and_cannot_hide_the_spec_error(monkeypatch) -> None:
+    """Oracle: the documented errors. A dotted name that cannot be found is refused at registration; a
+    registered backend whose module breaks later is listed as unavailable in the spec error, which stays a
+    ConfigError naming the allowed specs."""
+    from ricsmc.rt import backends as B
+
+    monkeypatch.setattr(B, "_REGISTRY", dict(B._REGISTRY))
+    for bad in ("no.such.module", ""):
+        with pytest.raises(ricsmc.ConfigError, match="cannot be found"):
+            B.register_backend("ghost", bad)
+    B._REGISTRY["ghost"] = "no.such.module"  # as if its module had been removed after registration
+    with pytest.raises(ricsmc.ConfigError, match=r"--backend must be one of twin, .*ghost \(unavailable"):
+        B.parse_spec("nope")
+
+
+def test_scenario_and_section_errors_name_their_own_field(tmp_path) -> None:
+    """Oracle: each message names what the caller passed: the presets file is not a scenario, a base that
+    fails is reported with the file that names it, an unknown profile as a profile."""
+    from ricsmc.scenario import load_scenario
+    from ricsmc.scenario_files import check_ref
+    from ricsmc.studies.paper import section_of
+
+    for f in (check_ref, load_scenario):
+        with pytest.raises(ricsmc.ConfigError, match="unknown scenario 'controllers'"):
+            f("controllers")
+    with pytest.raises(ricsmc.ConfigError, match="^scenario must be a scenario name"):
+        load_scenario("")
+    bad = tmp_path / "badbase.toml"
+    bad.write_text('base = "no-such-base"\n', encoding="utf-8")
+    with pytest.raises(ricsmc.ConfigError, match=r"badbase.toml: base: unknown scenario 'no-such-base'"):
+        load_scenario(str(bad))
+    with pytest.raises(ricsmc.ConfigError, match="^profile must be one of ce150, trms-33-220; got 'nope'"):
+        section_of("nope")
+    from ricsmc.io.logs import LogReadError, read_log
+
+    for nothing in (None, 5, ""):
+        with pytest.raises(LogReadError, match="log path must be a file path"):
+            read_log(nothing)  # type: ignore[arg-type]

@@ -258,7 +258,8 @@ def _read(ref: str | Path, origin: Path | None, chain: tuple[str, ...]) -> dict[
     """Read a scenario and its base chain. A name with no path separator and no ``.toml`` suffix is a shipped
     scenario; anything else is a file, relative to the including file's folder (or the working directory)."""
     if not isinstance(ref, (str, Path)) or not str(ref):
-        raise ConfigError(f"base must be a scenario name or a file path, got {short_repr(ref)}")
+        what = "base" if chain else "scenario"
+        raise ConfigError(f"{what} must be a scenario name or a file path, got {short_repr(ref)}")
     text = str(ref)
     if isinstance(ref, str) and "\0" not in text and len(text) < 256 and is_shipped(text):
         key = f"shipped:{text}"
@@ -281,7 +282,12 @@ def _read(ref: str | Path, origin: Path | None, chain: tuple[str, ...]) -> dict[
     if base is not None:
         if not isinstance(base, str):
             raise ConfigError(f"base must be a string (a scenario name or a file path), got {short_repr(base)}")
-        data = _merge(_read(base, here, (*chain, key)), data)
+        try:
+            data = _merge(_read(base, here, (*chain, key)), data)
+        except ConfigError as exc:  # named by the file whose base failed (once: the innermost one)
+            msg = str(exc)
+            named = msg.startswith("base chain") or ": base: " in msg
+            raise ConfigError(msg if named else f"{key}: base: {msg}") from None
     return data
 
 

@@ -27,7 +27,8 @@ def list_scenarios() -> list[str]:
 
 
 def is_shipped(name: str) -> bool:
-    return "/" not in name and "\\" not in name and not name.endswith(".toml") and shipped_file(name).is_file()
+    return ("/" not in name and "\\" not in name and not name.endswith(".toml") and name != "controllers"
+            and shipped_file(name).is_file())  # fmt: skip
 
 
 def probe(p: Path, text: str) -> Path:

@@ -241,6 +241,8 @@ def read_log(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     reader rejects (truncated, flipped bits) and a wrong schema: every column must be one-dimensional,
     numeric and as long as ``t``, and the metadata a table.
     """
+    if not isinstance(path, (str, Path)) or not str(path):
+        raise LogReadError(f"log path must be a file path, got {path!r:.80}")
     path = Path(path)
     if not path.exists():
         raise LogReadError(f"{path}: not found")

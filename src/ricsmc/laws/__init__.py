@@ -71,12 +71,25 @@ def register_law(module: str, kind: str | None = None, *, replace: bool = False)
         raise ConfigError(f"register_law: module must be an import path, got {short_repr(module)}")
     try:
         law = importlib.import_module(module).LAW
-    except (ImportError, AttributeError) as exc:
-        raise ConfigError(f"register_law: {module!r} must be importable and define LAW ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - any failure to import the user's module is reported as such
+        raise ConfigError(f"register_law: {module!r} must be importable and define LAW "
+                          f"({type(exc).__name__}: {str(exc)[:200]})") from None  # fmt: skip
     if not isinstance(law, Law):
         raise ConfigError(f"register_law: {module}.LAW must be a ricsmc.laws.Law, got {type(law).__name__}")
+    if not isinstance(law.kind, str) or not law.kind:
+        raise ConfigError(f"register_law: {module}.LAW.kind must be a non-empty string, got {short_repr(law.kind)}")
     if kind is not None and law.kind != kind:
         raise ConfigError(f"register_law: {module}.LAW has kind {law.kind!r}, expected {kind!r}")
+    fields = getattr(law.config, "__dataclass_fields__", {})
+    if "kind" not in fields or fields["kind"].default != law.kind:
+        raise ConfigError(f"register_law: {module}.LAW.config must be a dataclass whose field 'kind' defaults to "
+                          f"{law.kind!r} (the [controllers.NAME] table's kind)")  # fmt: skip
+    if law.compiled and not hasattr(law.step, "py_func"):
+        raise ConfigError(f"register_law: {module}.LAW.compiled is True but its step is not a numba function "
+                          f"(decorate it with @numba.njit, or set compiled=False for a Python step)")  # fmt: skip
+    if law.kind in _SHIPPED and _SHIPPED[law.kind] != module:
+        raise ConfigError(f"register_law: kind {law.kind!r} is shipped ({_SHIPPED[law.kind]}): the presets of "
+                          f"scenarios/controllers.toml use it; register your law under another kind")  # fmt: skip
     if law.module != module:
         raise ConfigError(f"register_law: {module}.LAW.module must be {module!r} (the compiled loop imports the "
                           f"step from there), got {law.module!r}")  # fmt: skip

@@ -92,6 +92,8 @@ def section_of(profile: str) -> Section:
     preset of the same name, which is made for :data:`ricsmc.plants.DEFAULT_PROFILE`), else its retuned pair
     (e.g. the retuned TRMS presets of ``trms-hover.toml``).
     """
+    if profile not in profile_names():
+        raise ConfigError(f"profile must be one of {', '.join(profile_names())}; got {profile!r}")
     prof = get_profile(profile)
     data = prof.paper_study
     if data is None:

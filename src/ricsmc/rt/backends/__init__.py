@@ -21,6 +21,7 @@ only), ``mf624`` or ``mf624:/dev/uioN``. :func:`register_backend` adds a backend
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import re
 from types import ModuleType
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -192,10 +193,17 @@ def register_backend(name: str, module_or_class: str | ModuleType | BackendClass
     ``name`` is lower case (letters, digits, ``_``, ``-``); a registered name is refused unless ``replace``.
     """
     if not isinstance(name, str) or not _NAME.fullmatch(name):
-        raise ValueError(f"a backend name is lower case letters, digits, '_' or '-', got {short_repr(name)}")
+        raise ConfigError(f"a backend name is lower case letters, digits, '_' or '-', got {short_repr(name)}")
     if name in _REGISTRY and not replace:
-        raise ValueError(f"backend {name!r} is registered already (replace=True replaces it)")
-    if not isinstance(module_or_class, str):
+        raise ConfigError(f"backend {name!r} is registered already (replace=True replaces it)")
+    if isinstance(module_or_class, str):
+        try:
+            found = bool(module_or_class) and importlib.util.find_spec(module_or_class) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            raise ConfigError(f"backend {name!r}: module {short_repr(module_or_class)} cannot be found")
+    else:
         cls = _as_class(module_or_class)
         missing = [m for m in ("spec_syntax", "parse_arg") if not hasattr(cls, m)]
         if missing or not callable(cls):
@@ -223,8 +231,15 @@ def backend_class(name: str) -> BackendClass:
 
 
 def backend_syntaxes() -> list[str]:
-    """The spec syntax of every registered backend, in registration order (imports each backend's module)."""
-    return [backend_class(n).spec_syntax for n in _REGISTRY]
+    """The spec syntax of every registered backend, in registration order (imports each backend's module; one
+    that fails to import is listed by name, marked unavailable)."""
+    out = []
+    for n in _REGISTRY:
+        try:
+            out.append(backend_class(n).spec_syntax)
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in must not hide the error being reported
+            out.append(f"{n} (unavailable: {type(exc).__name__})")
+    return out
 
 
 def parse_spec(spec: str) -> tuple[str, str]:
