@@ -169,9 +169,12 @@ def warm_law(sc):
 
 
 def test_a_stalled_law_drives_the_card_to_0v_within_two_periods(tmp_path):
-    """Watchdog on the emulated card (Ts = 20 ms: the bound is measured on the emulator's 0.2 ms looks)."""
-    over = {"duration": 2.0, "Ts": 0.02, "initial": {"trim": False, "psi_deg": -45.0},
-            "realtime": {"safe_ramp_s": 0.0}}  # fmt: skip
+    """Watchdog on the emulated card (Ts = 30 ms: the bound is measured on the emulator's 0.2 ms looks). The
+    watchdog's limit is Ts + 20 ms: a machine hiccup shorter than 20 ms (two test suites on two cores) does not
+    trip it before the stall, and the card is still at 0 V within two periods of the stall."""
+    over = {"duration": 2.0, "Ts": 0.03, "initial": {"trim": False, "psi_deg": -45.0},
+            "realtime": {"safe_ramp_s": 0.0, "mf624": {"watchdog_ms": 20.0}},
+            "controllers": {"ric-ismc": {"velocity_cutoff": [25.0, 25.0]}}}  # stable filter at Ts = 30 ms  # fmt: skip
     proc, d, dev, sc = _emulator(tmp_path, over)
     warm_law(sc)
     from ricsmc.laws import get_law
@@ -191,6 +194,7 @@ def test_a_stalled_law_drives_the_card_to_0v_within_two_periods(tmp_path):
     finally:
         h = stop_card(proc, d)
     assert res.realtime["stop_kind"] == "watchdog" and res.realtime["watchdog"]["tripped"]
+    assert stall, f"the watchdog tripped at period {k[0]}, before the stall at period 10 (a hiccup of the machine)"
     ch = sc.realtime.mf624.dac_channels[0]
     before = [c for t, c_, c in h["history"] if c_ == ch and t < stall[0]]
     assert before and before[-1] != 0x2000
