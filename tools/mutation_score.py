@@ -54,9 +54,10 @@ from mutate import _check_import, _copy_tree, _env  # noqa: E402  (the same snap
 
 #: module groups of issue 16: source files under src/ricsmc and the tests that are their oracles
 GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "kernels": (("plants/ce150.py", "plants/trms.py"),
+    "kernels": (("plants/ce150.py", "plants/trms.py", "plants/_stops.py", "plants/_profile.py"),
                 ("tests/test_oracles_plant.py", "tests/test_plant.py", "tests/test_trms.py")),
-    "laws": (("laws/ric_ismc.py", "laws/ric_ismc_aware.py", "laws/dob_smc.py", "synthesis/surface.py"),
+    "laws": (("laws/ric_ismc.py", "laws/ric_ismc_aware.py", "laws/dob_smc.py", "synthesis/surface.py",
+              "synthesis/observer.py"),
              ("tests/test_oracles_laws.py", "tests/test_robust_law.py", "tests/test_ric_ismc_aware.py",
               "tests/test_controller.py", "tests/test_oracles_baselines.py")),
     "actuator": (("actuator.py",), ("tests/test_oracles_baselines.py", "tests/test_oracles_laws.py")),
@@ -64,9 +65,12 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "verdicts": (("report/verdicts.py", "report/claims.py", "status.py"),
                  ("tests/test_verdicts.py", "tests/test_claims.py", "tests/test_report_vertices.py",
                   "tests/test_status.py")),
-    "ident": (("ident/_objective.py",), ("tests/test_ident.py", "tests/test_oracles_metrics.py")),
+    "ident": (("ident/_objective.py",),
+              ("tests/test_ident.py", "tests/test_ident_units.py", "tests/test_oracles_metrics.py")),
     "linearize": (("linearize.py",), ("tests/test_linearize.py",)),
-    "rt-safety": (("rt/safety.py", "rt/watchdog.py"), ("tests/test_rt_loop.py", "tests/test_rt_cli.py")),
+    "rt-safety": (("rt/safety.py", "rt/watchdog.py"),
+                  ("tests/test_rt_loop.py", "tests/test_rt_cli.py", "tests/test_rt_mf624.py",
+                   "tests/test_rt_plugin_backend.py")),
     "sizing": (("synthesis/design.py",), ("tests/test_sizing.py", "tests/test_design.py")),
 }  # fmt: skip
 
