@@ -35,6 +35,7 @@ _LAZY = {
     "SimResult": ("ricsmc.sim.result", "SimResult"),
     "SimulationError": ("ricsmc.sim.result", "SimulationError"),
     "read_result": ("ricsmc.sim.result", "read_result"),
+    "nlsys": ("ricsmc.iosys", "nlsys"),
     "Controller": ("ricsmc.sim.simulator", "Controller"),
     "simulate": ("ricsmc.sim.simulator", "simulate"),
     #: Alias kept for 0.1 code: the flat controller record is now one record per law kind.
@@ -43,6 +44,7 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from .disturbances import WindParams
+    from .iosys import nlsys
     from .laws import get_law, law_kinds
     from .laws.ric_ismc import RicIsmcConfig as ControllerConfig
     from .plants import get_profile, profile_names
@@ -92,5 +94,6 @@ def build_controller(name: str, cfg: Any, nominal: Any, ts: float, y0: tuple[flo
 __all__ = [
     "CE150Params", "ConfigError", "Controller", "ControllerConfig", "EnsembleResult", "Scenario", "SimResult",
     "SimulationError", "WindParams", "build_controller", "get_law", "get_profile", "law_kinds", "linearize",
-    "list_scenarios", "load_scenario", "profile_names", "read_result", "simulate", "simulate_many", "__version__",
+    "list_scenarios", "load_scenario", "nlsys", "profile_names", "read_result", "simulate", "simulate_many",
+    "__version__",
 ]  # fmt: skip

@@ -28,7 +28,7 @@ import numpy as np
 
 from ._config import ConfigError
 from ._jit import kernel_module
-from .plants import get_profile
+from .plants import get_profile, params_of
 
 __all__ = ["linearize", "LinearizationInfo", "DEFAULT_REL_STEP"]
 
@@ -58,13 +58,8 @@ class LinearizationInfo:
 
 
 def _params(plant: Any) -> Any:
-    """The nominal parameter record of ``plant`` (a profile record, or a Scenario's ``plant``)."""
-    inner = getattr(plant, "plant", None)
-    if inner is not None and hasattr(inner, "profile"):
-        return inner
-    if not (dataclasses.is_dataclass(plant) and isinstance(getattr(plant, "profile", None), str)):
-        raise ConfigError(f"plant must be a profile parameter record or a Scenario, got {type(plant).__name__}")
-    return plant
+    """The nominal parameter record of ``plant`` (:func:`ricsmc.plants.params_of`)."""
+    return params_of(plant)
 
 
 def _operating_point(op: Any) -> tuple[float, float, float]:

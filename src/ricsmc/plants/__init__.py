@@ -6,12 +6,14 @@ constant of the simulator. Adding a rig is one module exporting ``PROFILE`` plus
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+from typing import Any
 
 from .._config import ConfigError, short_repr
 from ._profile import NominalModel, PlantProfile
 
-__all__ = ["PROFILES", "DEFAULT_PROFILE", "get_profile", "profile_names", "NominalModel", "PlantProfile"]
+__all__ = ["PROFILES", "DEFAULT_PROFILE", "get_profile", "profile_names", "params_of", "NominalModel", "PlantProfile"]
 
 #: the profile of a scenario without ``plant.profile``, of the controller presets (scenarios/controllers.toml),
 #: of a log written before profiles existed, and the rig of the paper (its map, ricsmc.analysis.paper_map)
@@ -57,3 +59,14 @@ class _Profiles:
 
 
 PROFILES = _Profiles()
+
+
+def params_of(plant: Any) -> Any:
+    """The nominal parameter record of ``plant``: a profile's parameter record itself, or a Scenario's ``plant``
+    (ConfigError otherwise)."""
+    inner = getattr(plant, "plant", None)
+    if inner is not None and hasattr(inner, "profile"):
+        return inner
+    if not (dataclasses.is_dataclass(plant) and isinstance(getattr(plant, "profile", None), str)):
+        raise ConfigError(f"plant must be a profile parameter record or a Scenario, got {type(plant).__name__}")
+    return plant
