@@ -15,8 +15,8 @@ from pathlib import Path
 from .._config import ConfigError, short_repr
 from ._spec import DIAG_NAMES, ND, Design, DesignModel, Law
 
-__all__ = ["get_law", "law_kinds", "all_laws", "register_law", "registrations", "restore_registrations", "Law",
-           "Design", "DesignModel", "ND", "DIAG_NAMES"]  # fmt: skip
+__all__ = ["get_law", "law_kinds", "all_laws", "register_law", "discover", "registrations", "restore_registrations",
+           "Law", "Design", "DesignModel", "ND", "DIAG_NAMES"]  # fmt: skip
 
 #: law kind -> module defining ``LAW``
 _MODULES: dict[str, str] = {
@@ -36,13 +36,44 @@ _SHIPPED = dict(_MODULES)
 _CACHE: dict[str, Law] = {}
 
 
+#: entry-point group of laws in other installed packages: ``KIND = "package.module"`` (a module defining LAW)
+ENTRY_POINTS = "ricsmc.laws"
+_DISCOVERED = False
+
+
+def discover() -> list[str]:
+    """Register the laws that installed packages declare in the entry-point group ``ricsmc.laws`` (once per
+    process; :func:`get_law` and :func:`law_kinds` call it when needed). Returns the kinds found. A plug-in
+    that fails to register is reported by a warning naming it, and the shipped laws stay usable."""
+    global _DISCOVERED
+    _DISCOVERED = True
+    from importlib.metadata import entry_points
+
+    found = []
+    for ep in entry_points(group=ENTRY_POINTS):
+        if ep.name in _MODULES:
+            continue
+        try:
+            register_law(ep.value.partition(":")[0], ep.name)
+            found.append(ep.name)
+        except ConfigError as exc:
+            import warnings
+
+            warnings.warn(f"entry point {ep.name} = {ep.value!r} ({ENTRY_POINTS}) not registered: {exc}", stacklevel=2)
+    return found
+
+
 def law_kinds() -> list[str]:
-    """Kinds of the registered laws."""
+    """Kinds of the registered laws (the shipped ones, those of :func:`register_law` and of installed plug-ins)."""
+    if not _DISCOVERED:
+        discover()
     return list(_MODULES)
 
 
 def get_law(kind: str, path: str = "kind") -> Law:
     """The registered law ``kind`` (ConfigError naming ``path`` and the choices otherwise)."""
+    if isinstance(kind, str) and kind not in _MODULES and not _DISCOVERED:
+        discover()
     if not isinstance(kind, str) or kind not in _MODULES:
         raise ConfigError(f"{path} must be one of {', '.join(_MODULES)}; got {short_repr(kind)}")
     if kind not in _CACHE:

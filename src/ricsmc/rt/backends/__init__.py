@@ -217,8 +217,38 @@ def unregister_backend(name: str) -> None:
     _REGISTRY.pop(name, None)
 
 
+#: entry-point group of backends in other installed packages: ``NAME = "package.module"`` (a module defining
+#: BACKEND)
+ENTRY_POINTS = "ricsmc.backends"
+_DISCOVERED = False
+
+
+def discover() -> list[str]:
+    """Register the backends that installed packages declare in the entry-point group ``ricsmc.backends``
+    (once per process; the spec parser and :func:`backend_names` call it). Returns the names found; a plug-in
+    that cannot be registered is reported by a warning naming it."""
+    global _DISCOVERED
+    _DISCOVERED = True
+    from importlib.metadata import entry_points
+
+    found = []
+    for ep in entry_points(group=ENTRY_POINTS):
+        if ep.name in _REGISTRY:
+            continue
+        try:
+            register_backend(ep.name, ep.value.partition(":")[0])
+            found.append(ep.name)
+        except ConfigError as exc:
+            import warnings
+
+            warnings.warn(f"entry point {ep.name} = {ep.value!r} ({ENTRY_POINTS}) not registered: {exc}", stacklevel=2)
+    return found
+
+
 def backend_names() -> list[str]:
-    """Names of the registered backends."""
+    """Names of the registered backends (the shipped ones, registered ones and installed plug-ins)."""
+    if not _DISCOVERED:
+        discover()
     return list(_REGISTRY)
 
 
@@ -249,6 +279,8 @@ def parse_spec(spec: str) -> tuple[str, str]:
     rest. The error text lists every registered backend's syntax."""
     if isinstance(spec, str) and spec:
         name = spec.partition(":")[0]
+        if name not in _REGISTRY and not _DISCOVERED:
+            discover()
         if name in _REGISTRY:
             arg = backend_class(name).parse_arg(spec[len(name) :], spec)
             if arg is not None:
