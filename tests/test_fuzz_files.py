@@ -180,3 +180,27 @@ def test_the_commands_give_one_line_and_exit_2_on_corrupted_files(originals, tmp
         assert res.exit_code == 2, (args, res.output, res.exception)
         assert not isinstance(res.exception, Exception) or isinstance(res.exception, SystemExit), res.exception
         assert named in res.output and "Traceback" not in res.output, res.output
+
+
+def test_flipped_bits_in_a_parquet_log_are_refused_and_older_logs_still_read(originals, tmp_path):
+    """Oracle: the CRC of each data page, written since 0.3 (pyarrow's ``write_page_checksum``). Two bits flipped
+    in a page make the log unreadable, with the file named, where before they read back as other numbers. A log
+    written without checksums (before 0.3) reads as it did."""
+    import pyarrow.parquet as pq
+
+    src = originals["parquet"]
+    cols0, meta0 = read_log(src)
+    data = bytearray(src.read_bytes())
+    meta_at = pq.ParquetFile(src).metadata
+    first = meta_at.row_group(0).column(0)  # the first column chunk's data pages: flip inside them
+    i = first.data_page_offset + first.total_compressed_size // 2
+    data[i] ^= 0x11
+    flipped = tmp_path / "flipped.parquet"
+    flipped.write_bytes(bytes(data))
+    with pytest.raises(LogReadError, match="flipped.parquet"):
+        read_log(flipped)
+    old = tmp_path / "old.parquet"
+    table = pq.read_table(src)
+    pq.write_table(table, old)  # no page checksums, as before
+    cols1, meta1 = read_log(old)
+    assert meta1 == meta0 and all(np.array_equal(cols0[k], cols1[k], equal_nan=True) for k in cols0)

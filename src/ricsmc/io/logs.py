@@ -201,7 +201,7 @@ def _write(path: Path, fmt: str, cols: dict[str, np.ndarray], meta: dict[str, An
 
         table = pa.table(cols)
         kv = {f"{PREFIX}{k}".encode(): json.dumps(v).encode() for k, v in meta.items()}
-        pq.write_table(table.replace_schema_metadata(kv), path)
+        pq.write_table(table.replace_schema_metadata(kv), path, write_page_checksum=True)  # flipped bits are found
     elif fmt == "csv":
         names = list(cols)
         with path.open("w", newline="") as fh:
@@ -292,7 +292,7 @@ def _read_any(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     if suffix == ".parquet":
         import pyarrow.parquet as pq
 
-        table = pq.read_table(path)
+        table = pq.read_table(path, page_checksum_verification=True)  # pages of older logs have none: not checked
         raw = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
         cols = {name: table.column(name).to_numpy() for name in table.column_names}
         return cols, _parse_meta(raw)

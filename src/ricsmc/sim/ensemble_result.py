@@ -173,7 +173,7 @@ class EnsembleResult:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        pq.write_table(self.to_arrow(), path)
+        pq.write_table(self.to_arrow(), path, write_page_checksum=True)
         return path
 
     @classmethod
@@ -183,7 +183,7 @@ class EnsembleResult:
 
         from ..scenario import scenario_from_dict
 
-        table = pq.read_table(path)
+        table = pq.read_table(path, page_checksum_verification=True)
         meta = {k.decode()[len(PREFIX) :]: json.loads(v) for k, v in (table.schema.metadata or {}).items()
                 if k.decode().startswith(PREFIX)}  # fmt: skip
         if meta.get("kind") != "ensemble":
