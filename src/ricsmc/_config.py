@@ -212,3 +212,22 @@ def replace_path(obj: Any, dotted: str, value: Any) -> Any:
     data = to_dict(obj)
     data[head] = value
     return build(type(obj), data)
+
+
+def register_entry_points(group: str, known: Any, register: Any) -> list[str]:
+    """Call ``register(module, name)`` for every entry point ``name = "module"`` of ``group`` in the installed
+    packages whose name is not in ``known``; the names registered. One that fails with a ConfigError is
+    reported by a warning naming it (a broken plug-in must not stop the shipped parts)."""
+    import warnings
+    from importlib.metadata import entry_points
+
+    found = []
+    for ep in entry_points(group=group):
+        if ep.name in known:
+            continue
+        try:
+            register(ep.value.partition(":")[0], ep.name)
+            found.append(ep.name)
+        except ConfigError as exc:
+            warnings.warn(f"entry point {ep.name} = {ep.value!r} ({group}) not registered: {exc}", stacklevel=3)
+    return found

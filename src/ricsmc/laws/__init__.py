@@ -12,7 +12,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from .._config import ConfigError, short_repr
+from .._config import ConfigError, register_entry_points, short_repr
 from ._spec import DIAG_NAMES, ND, Design, DesignModel, Law
 
 __all__ = ["get_law", "law_kinds", "all_laws", "register_law", "discover", "registrations", "restore_registrations",
@@ -47,20 +47,7 @@ def discover() -> list[str]:
     that fails to register is reported by a warning naming it, and the shipped laws stay usable."""
     global _DISCOVERED
     _DISCOVERED = True
-    from importlib.metadata import entry_points
-
-    found = []
-    for ep in entry_points(group=ENTRY_POINTS):
-        if ep.name in _MODULES:
-            continue
-        try:
-            register_law(ep.value.partition(":")[0], ep.name)
-            found.append(ep.name)
-        except ConfigError as exc:
-            import warnings
-
-            warnings.warn(f"entry point {ep.name} = {ep.value!r} ({ENTRY_POINTS}) not registered: {exc}", stacklevel=2)
-    return found
+    return register_entry_points(ENTRY_POINTS, _MODULES, register_law)
 
 
 def law_kinds() -> list[str]:

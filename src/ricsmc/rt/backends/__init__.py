@@ -28,7 +28,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..._config import ConfigError, short_repr
+from ..._config import ConfigError, register_entry_points, short_repr
 
 __all__ = ["Backend", "BackendClass", "BaseBackend", "BackendError", "open_spec", "backend_names", "parse_spec",
            "register_backend", "unregister_backend", "backend_syntaxes", "backend_class"]  # fmt: skip
@@ -229,20 +229,7 @@ def discover() -> list[str]:
     that cannot be registered is reported by a warning naming it."""
     global _DISCOVERED
     _DISCOVERED = True
-    from importlib.metadata import entry_points
-
-    found = []
-    for ep in entry_points(group=ENTRY_POINTS):
-        if ep.name in _REGISTRY:
-            continue
-        try:
-            register_backend(ep.name, ep.value.partition(":")[0])
-            found.append(ep.name)
-        except ConfigError as exc:
-            import warnings
-
-            warnings.warn(f"entry point {ep.name} = {ep.value!r} ({ENTRY_POINTS}) not registered: {exc}", stacklevel=2)
-    return found
+    return register_entry_points(ENTRY_POINTS, _REGISTRY, lambda module, name: register_backend(name, module))
 
 
 def backend_names() -> list[str]:
