@@ -121,7 +121,7 @@ def test_a_law_registered_from_outside_runs_like_the_shipped_law_of_the_same_inp
         laws.register_law("scratch_hold_law", "other")
     law = laws.register_law("scratch_hold_law", "scratch-hold")
     assert law is laws.get_law("scratch-hold") and "scratch-hold" in laws.law_kinds()
-    assert laws.registrations() == (("scratch-hold", "scratch_hold_law", str(tmp_path.resolve())),)
+    assert laws.registrations() == (("scratch-hold", "scratch_hold_law"),)
 
     short = {"duration": 2.0}
     sc = load_scenario("nominal", {**short, "controllers": {"hold": {"kind": "scratch-hold"}}})

@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["fingerprint", "cache_root", "kernel_module", "TEMPLATE"]
+__all__ = ["fingerprint", "cache_root", "kernel_module", "plant_kernels", "TEMPLATE", "PLANT_ONLY_LAW"]
 
 _PKG_ROOT = Path(__file__).resolve().parent
 TEMPLATE = "ricsmc.sim._kernels"
@@ -144,3 +144,14 @@ def kernel_module(plant_module: str, law_module: str) -> ModuleType:
     spec.loader.exec_module(mod)
     _MODULES[key] = mod
     return mod
+
+
+#: the law bound into a kernel module that is used for its plant pieces only (linearisation, identification,
+#: replay checks, the Python loop of a Python law): its step is never called
+PLANT_ONLY_LAW = "ricsmc.laws.open_loop"
+
+
+def plant_kernels(plant_module: str) -> ModuleType:
+    """The generated kernel module of ``plant_module`` for its plant pieces (``rhs_py``, ``openloop_outputs``,
+    ``advance_py``, ...), bound with :data:`PLANT_ONLY_LAW`."""
+    return kernel_module(plant_module, PLANT_ONLY_LAW)

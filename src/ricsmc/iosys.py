@@ -19,12 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from ._jit import kernel_module
+from ._jit import plant_kernels
 from .plants import get_profile, params_of
 
 __all__ = ["nlsys"]
-
-_NULL_LAW = "ricsmc.laws.open_loop"  # any law: only rhs_py of the generated module is called
 
 
 def nlsys(plant: Any, *, disturbance_inputs: bool = False, name: str | None = None) -> Any:
@@ -48,7 +46,7 @@ def nlsys(plant: Any, *, disturbance_inputs: bool = False, name: str | None = No
     p = params_of(plant)
     prof = get_profile(p.profile)
     kp = prof.pack(p)
-    rhs = kernel_module(prof.kernel_module, _NULL_LAW).rhs_py
+    rhs = plant_kernels(prof.kernel_module).rhs_py
     nx = prof.nx
     nu = 3 if prof.has_ballast else 2
     inputs = ["u1", "u2", "u3"][:nu] + (["d_psi", "d_phi"] if disturbance_inputs else [])

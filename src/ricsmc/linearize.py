@@ -27,13 +27,12 @@ from typing import Any
 import numpy as np
 
 from ._config import ConfigError
-from ._jit import kernel_module
+from ._jit import plant_kernels
 from .plants import get_profile, params_of
 
 __all__ = ["linearize", "LinearizationInfo", "DEFAULT_REL_STEP"]
 
 DEFAULT_REL_STEP = 1e-6  # h_j / max(1, |z_j|)
-_NULL_LAW = "ricsmc.laws.open_loop"  # any law: only rhs_py of the generated module is called
 
 
 @dataclass(frozen=True)
@@ -198,7 +197,7 @@ def _differences(prof: Any, p: Any, z0: np.ndarray, u0: np.ndarray, steps: np.nd
     z = (x, u1, u2[, d_psi, d_phi]) and the error estimate |D_h - D_{h/2}|; RuntimeError when the trim is not an
     equilibrium of the kernel."""
     kp = prof.pack(p)
-    rhs = kernel_module(prof.kernel_module, _NULL_LAW).rhs_py
+    rhs = plant_kernels(prof.kernel_module).rhs_py
     nx = prof.nx
 
     def f(z: np.ndarray) -> np.ndarray:

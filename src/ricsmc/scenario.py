@@ -27,7 +27,7 @@ from .laws import get_law
 from .laws.open_loop import OpenLoopConfig
 from .plants import DEFAULT_PROFILE, get_profile
 from .rtconfig import RealtimeConfig
-from .scenario_files import is_shipped, list_scenarios, probe, shipped_file
+from .scenario_files import list_scenarios, resolve
 from .status import StatusConfig
 from .synthesis.reference import AxisReference
 
@@ -257,22 +257,15 @@ def _anchor_paths(data: Any, folder: Path) -> None:
 def _read(ref: str | Path, origin: Path | None, chain: tuple[str, ...]) -> dict[str, Any]:
     """Read a scenario and its base chain. A name with no path separator and no ``.toml`` suffix is a shipped
     scenario; anything else is a file, relative to the including file's folder (or the working directory)."""
-    if not isinstance(ref, (str, Path)) or not str(ref):
-        what = "base" if chain else "scenario"
-        raise ConfigError(f"{what} must be a scenario name or a file path, got {short_repr(ref)}")
-    text = str(ref)
-    if isinstance(ref, str) and "\0" not in text and len(text) < 256 and is_shipped(text):
-        key = f"shipped:{text}"
-        data = tomllib.loads(shipped_file(text).read_text(encoding="utf-8"))
+    src, shipped = resolve(ref, origin, "base" if chain else "scenario")
+    if shipped:
+        key = f"shipped:{ref}"
+        data = tomllib.loads(src.read_text(encoding="utf-8"))
         here = None
     else:
-        p = Path(text)
-        if not p.is_absolute() and origin is not None:
-            p = origin / p
-        p = probe(p, text)
-        key = str(p)
-        data = read_toml(p)
-        here = p.parent
+        key = str(src)
+        data = read_toml(src)
+        here = src.parent
         _anchor_paths(data, here)
     if key in chain:
         raise ConfigError(f"base chain has a cycle: {' -> '.join((*chain, key))}")

@@ -13,7 +13,7 @@ from typing import Any
 
 from ._config import ConfigError, short_repr
 
-__all__ = ["list_scenarios", "check_ref", "is_shipped", "shipped_file", "probe"]
+__all__ = ["list_scenarios", "check_ref", "resolve", "is_shipped", "shipped_file", "probe"]
 
 
 def shipped_file(name: str) -> Any:
@@ -50,12 +50,22 @@ def probe(p: Path, text: str) -> Path:
         raise ConfigError(f"scenario file {text[:120]!r} cannot be opened: {exc.strerror or exc}") from None
 
 
+def resolve(ref: Any, origin: Path | None = None, what: str = "scenario") -> tuple[Any, bool]:
+    """What the scenario reference ``ref`` names: ``(file, True)`` for a shipped scenario (a name with no path
+    separator and no ``.toml`` suffix), else ``(resolved path, False)``, a relative path taken from ``origin``
+    (the including file's folder) or the working directory. ConfigError naming ``what`` when it is neither."""
+    if not isinstance(ref, (str, Path)) or not str(ref):
+        raise ConfigError(f"{what} must be a scenario name or a file path, got {short_repr(ref)}")
+    text = str(ref)
+    if isinstance(ref, str) and "\0" not in text and len(text) < 256 and is_shipped(text):
+        return shipped_file(text), True
+    p = Path(text)
+    if not p.is_absolute() and origin is not None:
+        p = origin / p
+    return probe(p, text), False
+
+
 def check_ref(ref: Any) -> None:
     """Raise the loader's ConfigError now when the scenario reference ``ref`` names neither a shipped scenario
     nor a readable scenario file (nothing is parsed or built)."""
-    if not isinstance(ref, (str, Path)) or not str(ref):
-        raise ConfigError(f"scenario must be a scenario name or a file path, got {short_repr(ref)}")
-    text = str(ref)
-    if isinstance(ref, str) and "\0" not in text and len(text) < 256 and is_shipped(text):
-        return
-    probe(Path(text), text)
+    resolve(ref)

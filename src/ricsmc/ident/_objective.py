@@ -159,10 +159,10 @@ _KMOD: dict[str, Any] = {}
 def kernels(profile: str) -> Any:
     """The generated kernel module of ``profile`` (compiled once per process, cached on disk)."""
     if profile not in _KMOD:
-        from .._jit import kernel_module
+        from .._jit import plant_kernels
         from ..plants import get_profile
 
-        _KMOD[profile] = kernel_module(get_profile(profile).kernel_module, "ricsmc.laws.open_loop")
+        _KMOD[profile] = plant_kernels(get_profile(profile).kernel_module)
     return _KMOD[profile]
 
 

@@ -9,8 +9,6 @@ defined outside the package is one module plus :func:`register_law` (docs/archit
 from __future__ import annotations
 
 import importlib
-import sys
-from pathlib import Path
 
 from .._config import ConfigError, register_entry_points, short_repr
 from ._spec import DIAG_NAMES, ND, Design, DesignModel, Law
@@ -118,28 +116,15 @@ def register_law(module: str, kind: str | None = None, *, replace: bool = False)
     return law
 
 
-def registrations() -> tuple[tuple[str, str, str], ...]:
-    """(kind, module, import root) of every law registered by :func:`register_law` beyond the shipped ones: what
-    a worker process needs to register them again (ensembles pass it along). The import root is the folder that
-    holds the module's top-level package, so that a worker whose ``sys.path`` lacks it can still import it."""
-    out = []
-    for kind, module in _MODULES.items():
-        if _SHIPPED.get(kind) == module:
-            continue
-        top = sys.modules.get(module.partition(".")[0])
-        f = getattr(top, "__file__", None)
-        root = ""
-        if f:
-            p = Path(f).resolve().parent
-            root = str(p.parent if Path(f).name == "__init__.py" else p)
-        out.append((kind, module, root))
-    return tuple(out)
+def registrations() -> tuple[tuple[str, str], ...]:
+    """(kind, module) of every law registered beyond the shipped ones: what a worker process needs to register
+    them again (ensembles pass it along). The module must be importable there too: a worker process starts with
+    the parent's ``sys.path``; a Dask worker elsewhere needs the package installed."""
+    return tuple((k, m) for k, m in _MODULES.items() if _SHIPPED.get(k) != m)
 
 
-def restore_registrations(regs: tuple[tuple[str, str, str], ...]) -> None:
+def restore_registrations(regs: tuple[tuple[str, str], ...]) -> None:
     """Register ``regs`` (from :func:`registrations` of another process) in this one."""
-    for kind, module, root in regs:
-        if root and root not in sys.path:
-            sys.path.append(root)
+    for kind, module in regs:
         if _MODULES.get(kind) != module:
             register_law(module, kind, replace=True)

@@ -80,7 +80,7 @@ def _read(path: str | Path, window_s: float) -> tuple[dict[str, Any], dict[str, 
 def validate_log(path: str | Path, out: str | Path | None = None, disturbances: bool = False,
                  window_s: float = 0.0) -> ValidationReport:  # fmt: skip
     """Simulate the twin on the inputs of the log at ``path``; figure to ``out`` (a .png path) when given."""
-    from .._jit import kernel_module
+    from .._jit import plant_kernels
     from ..disturbances import Disturbances
 
     cols, meta, sc = _read(path, window_s)
@@ -92,7 +92,7 @@ def validate_log(path: str | Path, out: str | Path | None = None, disturbances: 
     n = t.size
     notes = []
     kp, xmax = prof.pack(sc.plant), prof.state_bounds(sc.plant)
-    km = kernel_module(prof.kernel_module, "ricsmc.laws.open_loop")
+    km = plant_kernels(prof.kernel_module)
     X0 = np.column_stack([np.asarray(cols.get(f"x_{s}", np.full(n, np.nan)), dtype=np.float64)
                           for s in prof.state_names])  # fmt: skip
     u3 = float(U[0, 2]) if n and math.isfinite(U[0, 2]) else 0.0

@@ -66,7 +66,7 @@ class Spec:
     draws: tuple[UncertaintyConfig, ...] | None = None
     #: laws registered from outside the package in the caller (:func:`ricsmc.laws.register_law`), registered
     #: again in each worker process before its first run
-    laws: tuple[tuple[str, str, str], ...] = field(default_factory=lambda: _registrations())
+    laws: tuple[tuple[str, str], ...] = field(default_factory=lambda: _registrations())
 
     def scenario_of(self, run: int) -> Scenario:
         """The scenario of run ``run``: the ensemble's, with the run's design row as its uncertainty."""
@@ -166,7 +166,7 @@ def _warm(spec: Spec) -> None:
         return
 
 
-def _registrations() -> tuple[tuple[str, str, str], ...]:
+def _registrations() -> tuple[tuple[str, str], ...]:
     from ..laws import registrations
 
     return registrations()

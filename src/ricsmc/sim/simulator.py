@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .._config import ConfigError
-from .._jit import kernel_module
+from .._jit import PLANT_ONLY_LAW, kernel_module
 from ..actuator import ActuatorDesign, actuator_params, actuator_state
 from ..disturbances import Disturbances, NoiseStream
 from ..laws import Design, DesignModel, Law, get_law
@@ -39,7 +39,6 @@ STATUS_TEXT = {
     4: "non-finite controller state",
     5: "controller state beyond 1e9",
 }
-_NULL_LAW = "ricsmc.laws.open_loop"  # bound into the kernel module of Python laws (never called)
 
 
 @dataclass(frozen=True)
@@ -243,7 +242,7 @@ def prepare(sc: Scenario, controller: str | Controller | None = None, seed: int 
     ap = actuator_params(act, nominal, sc.Ts)
     ast0, fb0 = actuator_state(ap, nominal, u0)
     (plo, phi), (alo, ahi) = prof.output_limits_deg(sc.plant)
-    law_module = ctrl.law.module if ctrl.law.compiled else _NULL_LAW
+    law_module = ctrl.law.module if ctrl.law.compiled else PLANT_ONLY_LAW
     kmod = kernel_module(prof.kernel_module, law_module)
     refs = (
         ReferenceStream(sc.reference.psi, sc.Ts, math.radians(sc.initial.psi_deg), plo, phi, "reference.psi",
@@ -394,7 +393,6 @@ class _Loop:
     that tripped a check), the plant, law and actuator states, the metrics accumulators, and how far it got."""
 
     run: Run
-    every: int
     chunk: int
     bufs: tuple[np.ndarray, ...]
     x: np.ndarray
@@ -418,8 +416,13 @@ class _Loop:
         bufs = (np.zeros((rows, 3, 3)), np.zeros((rows, 2)), np.zeros((rows, sc.profile.nx)), np.zeros((rows, 3)),
                 np.zeros((rows, 2, ND)), np.zeros(rows, dtype=np.int64))  # fmt: skip
         S = np.array(run.ctrl.design.state0, dtype=np.float64, copy=True)
-        return cls(run, every, chunk, bufs, run.x0.copy(), S, run.ast0.copy(), run.fb0.copy(), np.zeros(4),
+        return cls(run, chunk, bufs, run.x0.copy(), S, run.ast0.copy(), run.fb0.copy(), np.zeros(4),
                    run.plan.arrays())  # fmt: skip
+
+    @property
+    def every(self) -> int:
+        """Periods per log row (the run's)."""
+        return self.run.log_every
 
     def advance(self) -> int:
         """Run the next chunk (compiled, or the Python loop of a Python law); the chunk's first log row."""
